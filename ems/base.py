@@ -1,0 +1,40 @@
+"""The controller interface shared by rule strategies, plan followers and MPC.
+
+A controller decides, every plant step, whether the engine runs and how much DC power the generator
+set should deliver; the battery (directly on the bus) takes the rest, within its limits, and the
+braking resistor what nobody can take. For speed the decision runs inside the compiled simulator:
+a controller is described to it by ``kind`` (which compiled decision function, see
+``ems.dispatch``), a float parameter vector and a float state vector that the function may update.
+A controller that must run Python (an MPC solving a QP) uses the set-point kind and is called back
+between segments of compiled steps (``Controller.update``); the plant equations it needs are
+available to it through ``sim.backend.on``.
+
+Observation vector passed to the decision function each step (indices ``OBS_*``).
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+OBS_T, OBS_DT, OBS_MODE, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_P_DIS_MAX, OBS_P_CH_MAX, OBS_DUTY_DONE, \
+    OBS_ENGINE_ON, OBS_OMEGA, OBS_V, OBS_P_GEN_MAX = range(13)
+N_OBS = 13
+
+KIND_CONVENTIONAL = 0
+KIND_SETPOINT = 1
+
+
+class Controller(Protocol):
+    """What ``sim.simulator.simulate`` needs from a controller."""
+    name: str
+    kind: int
+
+    def parameters(self) -> np.ndarray:
+        """Float parameters of the compiled decision function."""
+
+    def initial_state(self) -> np.ndarray:
+        """Float state of the compiled decision function at t = 0."""
+
+    def engine_on_at_start(self) -> bool:
+        """Whether the engine is running (at idle) when the duty starts."""

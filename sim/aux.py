@@ -1,0 +1,41 @@
+"""Auxiliary consumption fed from the DC bus (section IV.I, Fig. 22).
+
+The paper names the main consumers (traction-motor cooling, engine cooling, air compressor, 24 V grid)
+and found a constant mean too crude. Each consumer here has its own input:
+
+* traction-motor blowers: from a minimum, linear in the traction power up to the rated one;
+* engine cooling: only while the engine runs, linear in engine power;
+* air compressor: on/off with hysteresis on the main-reservoir pressure; the air is used by leakage
+  (per vehicle in the train) and by the pneumatic brake (per MJ braked mechanically);
+* 24 V grid (control, lights, cab): constant while the locomotive is awake.
+With the engine stopped the engine cooling is off, so the hybrid's aux power is lower; a locomotive
+without a battery has no source with the engine stopped and is shut down (nothing runs).
+A constant mean is the special case of equal minimum and maximum powers and no compressor.
+"""
+from sim import xp_numba as xp
+from sim.backend import equation
+
+
+@equation
+def aux_power_W(awake, engine_on, engine_power_W, engine_rated_W, traction_power_W, traction_rated_W,
+                compressor_on, p):
+    """Auxiliary power demand [W] from the loads of the previous step."""
+    tm_load = xp.fmin(xp.fabs(traction_power_W) / traction_rated_W, 1.0)
+    eng_load = xp.clip(engine_power_W / engine_rated_W, 0.0, 1.0)
+    tm = p.tm_fan_min_W + (p.tm_fan_max_W - p.tm_fan_min_W) * tm_load
+    eng = engine_on * (p.eng_fan_min_W + (p.eng_fan_max_W - p.eng_fan_min_W) * eng_load)
+    return awake * (p.grid24_W + tm + eng + compressor_on * p.compressor_W)
+
+
+@equation
+def reservoir_pressure_bar(pressure_bar, compressor_on, vehicles, mech_brake_power_W, dt_s, p):
+    """Main-reservoir pressure after a step [bar gauge]: free air in minus leakage and brake use."""
+    air_in = compressor_on * p.compressor_flow_m3ps
+    air_out = p.leak_m3ps_per_vehicle * vehicles + p.air_per_brake_m3_per_MJ * 1e-6 * mech_brake_power_W
+    return xp.fmax(pressure_bar + (air_in - air_out) * dt_s / p.reservoir_m3, 0.0)
+
+
+@equation
+def compressor_state(pressure_bar, was_on, p):
+    """Hysteresis: start below p_on, stop above p_off, otherwise keep the state (1.0 or 0.0)."""
+    return xp.if_else(pressure_bar < p.p_on_bar, 1.0, xp.if_else(pressure_bar > p.p_off_bar, 0.0, was_on))

@@ -1,0 +1,139 @@
+"""Simple automatic train control (section IV.J-K): accelerate to the allowed speed, coast, brake to
+stop at the stop's position with the set deceleration.
+
+For a distance-based duty the control reads the static speed limits of the current movement and the
+position of its stop. It brakes when the deceleration needed to meet the stop or a lower limit ahead
+reaches the service deceleration ``b``; that deceleration is recomputed every step as
+``v^2 / (2 d)``, which for the constant deceleration of a step lands the train on the stop exactly
+(``sim.vehicle.step_kinematics``). Between accelerating and braking the train coasts until its speed
+has fallen by the coasting band, then accelerates again (a band of 0 holds the speed: cruising).
+For a speed trace the control asks for the trace's speed at the end of the step.
+
+Modes: 0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising.
+"""
+import numba
+import numpy as np
+
+from sim.duty import KIND_TRACE
+
+STANDING, ACCEL, COAST, BRAKE, CRUISE = 0, 1, 2, 3, 4
+TRACE_WAGON_KG = 40000.0  # estimate: mean mass of a hauled wagon, to count vehicles of a traced train
+
+jit = numba.njit(cache=True)
+
+
+@jit
+def segment_value(s, offs, seg_s, seg_v, m):
+    """Value of the piecewise-constant segment of movement ``m`` that contains path position ``s``."""
+    val = seg_v[offs[m]]
+    for j in range(offs[m] + 1, offs[m + 1]):
+        if seg_s[j] <= s:
+            val = seg_v[j]
+        else:
+            break
+    return val
+
+
+@jit
+def speed_limit_mps(s, m, duty, vmax):
+    return min(segment_value(s, duty.lim_offset, duty.lim_s_m, duty.lim_v_mps, m), duty.move_cap_mps[m], vmax)
+
+
+@jit
+def braking_need_mps2(s, v, m, duty):
+    """Deceleration needed now to stop at the stop of move ``m`` or to meet every lower limit ahead."""
+    d_stop = duty.move_s_end_m[m] - s
+    need = v * v / (2.0 * max(d_stop, 1e-9))
+    cap = duty.move_cap_mps[m]
+    for j in range(duty.lim_offset[m], duty.lim_offset[m + 1]):
+        d = duty.lim_s_m[j] - s
+        vj = min(duty.lim_v_mps[j], cap)
+        if d > 0.0 and v > vj:
+            need = max(need, (v * v - vj * vj) / (2.0 * d))
+    return need
+
+
+@jit
+def train_control(t, s, v, mode, m, duty, loco, dt):
+    """Acceleration the control asks for and its mode.
+
+    Returns (a_des [m/s^2], mode, coasting (traction off), v_limit [m/s]). ``m`` is the current movement.
+    """
+    if duty.kind == KIND_TRACE:
+        v_next = np.interp(t + dt, duty.trace_t_s, duty.trace_v_mps)
+        if v_next <= 0.0 and v <= 0.0:
+            return 0.0, STANDING, True, 0.0
+        a = (v_next - v) / dt
+        return a, (ACCEL if a > 0.0 else (BRAKE if a < 0.0 else CRUISE)), False, v_next
+    b = loco.service_decel_mps2
+    v_lim = speed_limit_mps(s, m, duty, loco.max_speed_mps)
+    need = braking_need_mps2(s, v, m, duty)
+    if v > 0.0 and (need >= b or (mode == BRAKE and need > 0.02 * b)):
+        d_stop = duty.move_s_end_m[m] - s
+        if v * v / (2.0 * max(d_stop, 1e-9)) >= need * (1.0 - 1e-12):
+            return -need, BRAKE, False, v_lim  # the stop itself: exact deceleration
+        return -min(need, b), BRAKE, False, v_lim
+    if v > v_lim:
+        return max(-b, (v_lim - v) / dt), BRAKE, False, v_lim
+    band = loco.coast_band_mps
+    if band <= 0.0:
+        a = min(loco.max_accel_mps2, (v_lim - v) / dt)
+        return a, (CRUISE if v >= v_lim * (1.0 - 1e-9) else ACCEL), False, v_lim
+    if mode == COAST and v >= v_lim - band:
+        return 0.0, COAST, True, v_lim
+    if v >= v_lim * (1.0 - 1e-9):
+        return 0.0, COAST, True, v_lim
+    return min(loco.max_accel_mps2, (v_lim - v) / dt), ACCEL, False, v_lim
+
+
+@jit
+def train_of_move(t, m, duty):
+    """(hauled wagon mass [kg], wagon type index, vehicles in the train, grade offset helper)."""
+    if duty.kind == KIND_TRACE:
+        w = np.interp(t, duty.trace_t_s, duty.trace_wagon_kg)
+        return w, duty.trace_wagon_type, 1.0 + np.round(w / TRACE_WAGON_KG)
+    if m < 0:
+        return 0.0, 0, 1.0 + duty.start_wagons
+    return duty.move_wagon_kg[m], duty.move_wagon_type[m], 1.0 + duty.move_wagons[m]
+
+
+@jit
+def grade_at(t, s, m, duty):
+    """Effective grade [per mille] in the direction of travel."""
+    if duty.kind == KIND_TRACE:
+        return np.interp(t, duty.trace_t_s, duty.trace_grade_permille)
+    if m < 0:
+        return 0.0
+    return segment_value(s, duty.grd_offset, duty.grd_s_m, duty.grd_permille, m)
+
+
+@jit
+def ideal_arrivals(duty, loco, dt):
+    """Arrival time at every stop for the train control alone (no force or power limit): the schedule
+    against which time lost is measured. Returns an array of arrival times [s]."""
+    n = duty.move_s_end_m.shape[0]
+    out = np.zeros(n)
+    t = duty.start_dwell_s
+    for m in range(n):
+        s = duty.move_s_end_m[m - 1] if m > 0 else 0.0
+        v = 0.0
+        mode = ACCEL
+        while True:
+            a, mode, coast, vl = train_control(t, s, v, mode, m, duty, loco, dt)
+            if coast:
+                a = 0.0
+            v1 = v + a * dt
+            if v1 < 0.0 or (mode == BRAKE and v1 <= 0.0):
+                s += v * v / (-2.0 * a) if a < 0.0 else 0.0
+                v = 0.0
+            else:
+                s += 0.5 * (v + v1) * dt
+                v = v1
+            t += dt
+            if v <= 0.0 and duty.move_s_end_m[m] - s <= 1e-6:
+                break
+            if t > 1e7:
+                break
+        out[m] = t
+        t += duty.move_dwell_s[m]
+    return out

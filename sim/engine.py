@@ -1,0 +1,76 @@
+"""Diesel engine (eqs. 1-10): required-speed input, dynamic torque with precedence and proportional
+limiting, friction from bore, stroke, boost and speed, fuel from the BSFC map.
+
+Calculation steps of one simulation step (section IV.C):
+1. the required speed is limited to the engine's speed range (0 when the engine is off);
+2. required dynamic torque, eq. 1: ``M_dyn* = J (omega* - omega(k-1)) / dt``;
+3. engine torque, eqs. 4-7: ``T1 = M_load* + M_dyn*``, ``T2 = min(T1, M_max(omega(k-1)))`` (eq. 2, 0
+   when off), ``T3 = max(T2, -M_f(omega(k-1)))`` (eq. 3: friction is the floor, fuel cut);
+4. proportional limiting, eq. 8: ``M_dyn = M_dyn* T3 / T1`` when the full-load torque limits; when the
+   friction floor limits (a deceleration faster than fuel cut allows) the load torque is kept and the
+   dynamic part is what is left, ``M_dyn = T3 - M_load*``; load torque, eq. 9: ``M_load = T3 - M_dyn``;
+   speed, eq. 10: ``omega(k) = omega(k-1) + M_dyn dt / J``.
+Powers of the step are taken at the mean speed ``(omega(k-1) + omega(k)) / 2``, so that
+``M_dyn * omega_mean * dt`` is exactly the change of the rotor's kinetic energy.
+
+Friction torque is an empirical Chen-Flynn correlation (the paper's [7] is not available): friction
+mean effective pressure ``fmep = c0 + c1 p_max + c2 c_m + c3 c_m^2`` with the mean piston speed
+``c_m = stroke * omega / pi`` and the peak pressure proportional to the boost factor; torque
+``M_f = fmep V_d / (4 pi)`` for a four-stroke engine.
+
+Fuel: the BSFC map times power gives a fuel-rate map [kg/s] over speed and torque >= 0 whose zero
+torque column is the idle (no-load) consumption; between zero torque and the friction floor the fuel
+falls linearly to zero (Willans line; motoring with fuel cut below that).
+"""
+import math
+
+from sim import xp_numba as xp
+from sim.backend import equation
+
+
+@equation
+def max_torque_Nm(omega_radps, p):
+    """Eq. 2: full-load torque curve [N m]."""
+    return xp.interp1(omega_radps, p.maxtrq_speed_radps, p.maxtrq_Nm)
+
+
+@equation
+def friction_torque_Nm(omega_radps, p):
+    """Eq. 3: friction torque [N m] (positive number) from bore/stroke (displacement), boost and speed."""
+    c_m = p.stroke_m * omega_radps / math.pi
+    fmep = (p.fmep_const_Pa + p.fmep_pmax_coeff * p.peak_pressure_Pa + p.fmep_cm_Pa_per_mps * c_m
+            + p.fmep_cm2_Pa_per_mps2 * c_m * c_m)
+    return fmep * p.displacement_m3 / (4.0 * math.pi)
+
+
+@equation
+def fuel_rate_kgps(omega_radps, torque_Nm, on, p):
+    """Fuel mass flow [kg/s] at a brake torque (including the dynamic part) and speed.
+
+    ``on`` = 0: no fuel. Torque >= 0: bilinear in the fuel-rate map. Between the friction floor and
+    zero torque: linear from zero fuel to the idle consumption at that speed.
+    """
+    m_pos = xp.fmax(torque_Nm, 0.0)
+    mdot_map = xp.interp2(omega_radps, m_pos, p.fuel_speed_radps, p.fuel_torque_Nm, p.fuel_rate_kgps)
+    mdot_zero = xp.interp2(omega_radps, 0.0, p.fuel_speed_radps, p.fuel_torque_Nm, p.fuel_rate_kgps)
+    m_f = xp.fmax(friction_torque_Nm(omega_radps, p), 1e-9)
+    mdot_neg = mdot_zero * xp.fmax(1.0 + torque_Nm / m_f, 0.0)
+    return on * xp.if_else(torque_Nm >= 0.0, mdot_map, mdot_neg)
+
+
+@equation
+def engine_step(omega_prev_radps, on, speed_req_radps, load_torque_req_Nm, dt_s, p):
+    """Eqs. 1-10 for one step. Returns (omega(k), T3 engine torque, M_dyn, M_load, omega_mean)."""
+    w_req = on * xp.clip(speed_req_radps, p.idle_speed_radps, p.max_speed_radps)          # step 1
+    m_dyn_req = p.inertia_kgm2 * (w_req - omega_prev_radps) / dt_s                          # eq. 1
+    t1 = on * load_torque_req_Nm + m_dyn_req                                                # eq. 4
+    t2 = xp.fmin(t1, on * max_torque_Nm(omega_prev_radps, p))                               # eqs. 2, 5
+    t3 = xp.fmax(t2, -friction_torque_Nm(omega_prev_radps, p))                              # eqs. 3, 6, 7
+    at_max = t1 > t2
+    ratio = t3 / xp.if_else(at_max, t1, 1.0)
+    # eq. 8 at the full-load limit: the dynamic part is cut in proportion; at the friction floor (fuel cut,
+    # the engine cannot slow down as fast as asked) the load keeps its torque and only the dynamic part is cut
+    m_dyn = xp.if_else(at_max, m_dyn_req * ratio, xp.if_else(t1 < t3, t3 - on * load_torque_req_Nm, m_dyn_req))
+    m_load = t3 - m_dyn                                                                     # eq. 9
+    omega = omega_prev_radps + m_dyn * dt_s / p.inertia_kgm2                                # eq. 10
+    return omega, t3, m_dyn, m_load, 0.5 * (omega_prev_radps + omega)

@@ -1,0 +1,173 @@
+"""Result of a simulation: the logged time series, the answers to the paper's questions (section II),
+and the energy balance.
+
+Energy balance (all in J over the whole run):
+    fuel + starter + battery internal energy released
+      = engine losses + engine rotor kinetic energy change + generator + rectifier + battery
+        + converter + motor + gear losses + aux + braking resistor + mechanical brakes
+        + running resistance + potential energy change + train kinetic energy change.
+The battery term comes from the SOC change, the kinetic terms from the speeds, the rest from the
+blocks' powers, so the residual checks that the blocks pass each other the same power.
+
+Duration: a distance-based duty ends when the last dwell ends; what the strategy still runs after
+that (the diesel's 15 minutes of idling, a hybrid's final charging) is in the fuel and reported as
+``after_duty_s``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sim.channels import CHANNELS, INDEX
+from sim.state import (E_AUX, E_AUX_UNSERVED, E_BATT_INTERNAL, E_BATT_LOSS, E_CONV_LOSS, E_ENGINE_LOSS,
+                       E_FUEL, E_GEAR_LOSS, E_GEN_LOSS, E_KINETIC, E_MECH_BRAKE, E_MOTOR_LOSS,
+                       E_POTENTIAL, E_RECT_LOSS, E_RECUPERATED, E_RESISTOR, E_ROTOR_KINETIC, E_RUNNING,
+                       E_STARTER, E_WHEEL_TRACTION, ENERGY_NAMES, FAULT_BLOCKS, FINISHED, S_DUTY_DONE,
+                       S_DUTY_END_T, S_ENGINE_ON_T, S_FAULT, S_FUEL_KG, S_IDLE_T, S_LIMITED_T, S_MOVING_T,
+                       S_PEAK_CH, S_PEAK_DIS, S_PEAK_ENG, S_S, S_SOC, S_STARTS, S_STATUS, S_T, STALLED,
+                       STATUS_TEXT, S_MOVE, S_V)
+
+J_PER_KWH = 3.6e6
+
+
+@dataclass
+class Result:
+    vehicle: object
+    duty: object
+    controller: object
+    dt_s: float
+    log_every: int
+    data: np.ndarray           # [rows, channels]
+    state: np.ndarray
+    energy: np.ndarray
+    arrivals: np.ndarray       # actual arrival time at each stop [s] (-1: not reached)
+    ideal_arrivals: np.ndarray  # the train control's own schedule without force or power limits
+    steps: int
+    wall_s: float
+    _series: dict = field(default=None, repr=False)
+
+    @property
+    def series(self) -> dict:
+        if self._series is None:
+            self._series = {name: self.data[:, i] for i, name in enumerate(CHANNELS)}
+        return self._series
+
+    # ---- questions of the paper -----------------------------------------------------------------
+    @property
+    def completed(self) -> bool:
+        return int(self.state[S_STATUS]) == FINISHED and self.state[S_DUTY_DONE] != 0.0
+
+    def delays(self):
+        """Per stop: (move index, ideal arrival s, actual arrival s, lost s)."""
+        out = []
+        for m, (ideal, real) in enumerate(zip(self.ideal_arrivals, self.arrivals)):
+            out.append((m, float(ideal), float(real), float(real - ideal) if real >= 0 else math.inf))
+        return out
+
+    def energy_balance(self) -> dict:
+        e = self.energy
+        inputs = e[E_FUEL] + e[E_STARTER] + e[E_BATT_INTERNAL]
+        outputs = (e[E_ENGINE_LOSS] + e[E_ROTOR_KINETIC] + e[E_GEN_LOSS] + e[E_RECT_LOSS] + e[E_BATT_LOSS]
+                   + e[E_CONV_LOSS] + e[E_MOTOR_LOSS] + e[E_GEAR_LOSS] + e[E_AUX] + e[E_RESISTOR]
+                   + e[E_MECH_BRAKE] + e[E_RUNNING] + e[E_POTENTIAL] + e[E_KINETIC])
+        scale = e[E_FUEL] + e[E_STARTER] + abs(e[E_BATT_INTERNAL]) + e[E_BATT_LOSS] + e[E_RECUPERATED]
+        terms = {name: float(e[i]) / J_PER_KWH for i, name in enumerate(ENERGY_NAMES)}
+        residual = inputs - outputs
+        return {"terms_kWh": terms, "residual_kWh": residual / J_PER_KWH,
+                "relative_residual": abs(residual) / scale if scale > 0 else 0.0}
+
+    def summary(self) -> dict:
+        st, e = self.state, self.energy
+        eng = self.vehicle.engine
+        delays = self.delays()
+        lost = [d for d in delays if d[3] > 0.5 * self.dt_s]
+        finite_lost = [d[3] for d in delays if math.isfinite(d[3])]
+        duty_end = st[S_DUTY_END_T] if st[S_DUTY_DONE] else st[S_T]
+        worst = max(lost, key=lambda d: d[3]) if lost else None
+        status = int(st[S_STATUS])
+        why = STATUS_TEXT[status]
+        if status == STALLED:
+            why = (f"stalled in move {int(st[S_MOVE])} at {st[S_S]:.1f} m along the path: the tractive effort "
+                   f"cannot overcome the train's resistance")
+        elif status == 4:
+            why = f"non-finite value in block {FAULT_BLOCKS[int(st[S_FAULT])]}"
+        s = self.series
+        fuel_kg = float(st[S_FUEL_KG])
+        bat = self.vehicle.battery
+        soc0 = float(bat.soc_initial) if bat.present else None
+        soc1 = float(st[S_SOC]) if bat.present else None
+        return {
+            "vehicle": self.vehicle.name,
+            "duty": self.duty.name,
+            "strategy": self.controller.name,
+            "completed": self.completed,
+            "status": why,
+            "fuel_kg": fuel_kg,
+            "fuel_l": fuel_kg / (eng.fuel_density_kgpm3 / 1000.0),
+            "duration_s": float(duty_end),
+            "after_duty_s": float(st[S_T] - duty_end),
+            "time_lost_s": float(sum(finite_lost)) if st[S_DUTY_DONE] else math.inf,
+            "time_lost_where": (f"move {worst[0]}: {worst[3]:.1f} s late at its stop" if worst else "nowhere"),
+            "traction_limited_s": float(st[S_LIMITED_T]),
+            "soc_start": soc0,
+            "soc_end": soc1,
+            "energy_balance_rel": self.energy_balance()["relative_residual"],
+            "peak_engine_kW": float(st[S_PEAK_ENG]) / 1e3,
+            "peak_battery_discharge_kW": float(st[S_PEAK_DIS]) / 1e3 if bat.present else 0.0,
+            "peak_battery_charge_kW": float(st[S_PEAK_CH]) / 1e3 if bat.present else 0.0,
+            "recuperated_kWh": float(e[E_RECUPERATED]) / J_PER_KWH,
+            "resistor_kWh": float(e[E_RESISTOR]) / J_PER_KWH,
+            "mechanical_brake_kWh": float(e[E_MECH_BRAKE]) / J_PER_KWH,
+            "wheel_traction_kWh": float(e[E_WHEEL_TRACTION]) / J_PER_KWH,
+            "aux_kWh": float(e[E_AUX]) / J_PER_KWH,
+            "aux_unserved_kWh": float(e[E_AUX_UNSERVED]) / J_PER_KWH,
+            "battery_energy_change_kWh": -float(e[E_BATT_INTERNAL]) / J_PER_KWH,
+            "engine_starts": int(st[S_STARTS]),
+            "engine_on_s": float(st[S_ENGINE_ON_T]),
+            "idle_s": float(st[S_IDLE_T]),
+            "moving_s": float(st[S_MOVING_T]),
+            "moving_share": float(st[S_MOVING_T]) / duty_end if duty_end > 0 else 0.0,
+            "distance_m": float(st[S_S]),
+            "end_speed_mps": float(st[S_V]),
+            "component_efficiency": self.component_efficiency(),
+            "steps": int(self.steps),
+            "wall_s": float(self.wall_s),
+            "max_speed_kmh": float(np.max(s["v_mps"]) * 3.6) if len(s["v_mps"]) else 0.0,
+        }
+
+    def component_efficiency(self) -> dict:
+        """Energy-weighted mean efficiency of each block over the run (output / input)."""
+        e = self.energy
+        fuel = e[E_FUEL]
+        eng_out = fuel - e[E_ENGINE_LOSS]
+        def ratio(out, loss):
+            return float(out / (out + loss)) if out + loss > 0 else None
+        motor_in = abs(e[E_WHEEL_TRACTION]) + e[E_GEAR_LOSS] + e[E_MOTOR_LOSS]
+        return {
+            "engine": float(eng_out / fuel) if fuel > 0 else None,
+            "generator": ratio(max(eng_out - e[E_ROTOR_KINETIC] - e[E_GEN_LOSS], 0.0), e[E_GEN_LOSS]),
+            "traction_motors_and_gear": ratio(max(motor_in - e[E_GEAR_LOSS] - e[E_MOTOR_LOSS], 0.0),
+                                              e[E_GEAR_LOSS] + e[E_MOTOR_LOSS]),
+            "converter": ratio(motor_in, e[E_CONV_LOSS]),
+            "battery_round_trip_loss_kWh": float(e[E_BATT_LOSS]) / J_PER_KWH,
+        }
+
+    def to_csv(self, path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(CHANNELS)
+            w.writerows(self.data.tolist())
+        return path
+
+    def operating_points(self) -> dict:
+        """Engine speed/torque and battery current/voltage samples (where each component works)."""
+        s = self.series
+        on = s["engine_on"] > 0
+        return {"engine_rpm": s["n_eng_rpm"][on], "engine_Nm": s["M_eng_Nm"][on],
+                "battery_A": s["I_batt_A"], "battery_V": s["U_batt_V"]}

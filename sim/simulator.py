@@ -1,0 +1,106 @@
+"""simulate(vehicle, duty, controller, dt_s=0.1) -> Result.
+
+The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer; the
+Python side only grows the buffer and, for controllers that run Python, calls them between segments.
+Memory therefore grows with the logged steps only (``log_every`` logs every N-th step).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from sim.channels import N_CHANNELS
+from sim.driver import ideal_arrivals
+from sim.plant import plant_step
+from sim.results import Result
+from sim.state import (N_ENERGY, N_STATE, RUNNING, S_AIR_BAR, S_DWELL, S_ENGINE_ON, S_MOVE, S_OMEGA,
+                       S_SOC, S_STATUS, S_T, S_U_DC, TIME_LIMIT)
+from ems.base import N_OBS
+
+jit = numba.njit(cache=True)
+
+
+@jit
+def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, loco, eng, gen, mot, bat, aux,
+                brk, w_abc, w_xi, duty, kind, cp, dc_nominal, dt):
+    """Run up to ``max_steps`` steps or until the log is full or the run ends.
+    Returns (steps done, rows logged)."""
+    obs = np.zeros(N_OBS)
+    row = np.zeros(log.shape[1])
+    n_rows = 0
+    k = 0
+    while k < max_steps:
+        alive = plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi,
+                           duty, kind, cp, dc_nominal, dt)
+        k += 1
+        step_no = int(round(st[S_T] / dt))
+        if step_no % log_every == 0 or not alive:
+            log[n_rows, :] = row
+            n_rows += 1
+        if not alive:
+            break
+        if st[S_T] >= t_limit:
+            st[S_STATUS] = TIME_LIMIT
+            break
+        if n_rows >= log.shape[0]:
+            break
+    return k, n_rows
+
+
+def _initial_state(vehicle, controller, dt_s):
+    st = np.zeros(N_STATE)
+    st[S_MOVE] = -1.0  # standing before the first movement
+    on = controller.engine_on_at_start()
+    st[S_ENGINE_ON] = 1.0 if on else 0.0
+    st[S_OMEGA] = vehicle.engine.idle_speed_radps if on else 0.0
+    bat = vehicle.battery
+    if bat.present:
+        from sim import battery as bat_eq
+        st[S_SOC] = bat.soc_initial
+        st[S_U_DC] = bat_eq.open_circuit_V(bat.soc_initial, bat)
+    else:
+        st[S_SOC] = math.nan
+        st[S_U_DC] = vehicle.dc_nominal_V
+    st[S_AIR_BAR] = vehicle.aux.p_off_bar
+    return st
+
+
+def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1,
+             t_limit_s: float | None = None) -> Result:
+    """Simulate ``duty`` with ``vehicle`` under ``controller``; see ``sim.results.Result``."""
+    if not (dt_s > 0 and math.isfinite(dt_s)):
+        raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+    if log_every < 1:
+        raise ValueError(f"log_every must be >= 1, got {log_every!r}")
+    wall0 = time.perf_counter()
+    d = duty.arrays
+    ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == 0 else np.zeros(0)
+    ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == 0 else d.trace_t_s[-1]
+    if t_limit_s is None:
+        t_limit_s = 4.0 * ideal_end + 4.0 * 3600.0
+    st = _initial_state(vehicle, controller, dt_s)
+    st[S_DWELL] = d.start_dwell_s if d.kind == 0 else 0.0
+    acc = np.zeros(N_ENERGY)
+    cs = np.array(controller.initial_state(), dtype=np.float64)
+    cp = np.array(controller.parameters(), dtype=np.float64)
+    arrivals = -np.ones(max(len(d.move_s_end_m), 1))
+    expected_rows = int((ideal_end * 1.3 + 1800.0) / dt_s / log_every) + 16
+    chunks = []
+    v = vehicle
+    steps = 0
+    while True:
+        log = np.empty((expected_rows if not chunks else max(expected_rows // 4, 1024), N_CHANNELS))
+        k, n = run_segment(st, acc, cs, log, log_every, 2**62, t_limit_s, arrivals, v.loco, v.engine, v.generator,
+                           v.motor, v.battery, v.aux, v.brakes, v.wagons.resistance_N_per_kN,
+                           v.wagons.rotating_mass_coeff, d, controller.kind, cp, v.dc_nominal_V, dt_s)
+        steps += k
+        chunks.append(log[:n])
+        if st[S_STATUS] != RUNNING:
+            break
+    data = np.concatenate(chunks) if len(chunks) > 1 else chunks[0]
+    return Result(vehicle=vehicle, duty=duty, controller=controller, dt_s=dt_s, log_every=log_every,
+                  data=data, state=st, energy=acc, arrivals=arrivals, ideal_arrivals=ideal, steps=steps,
+                  wall_s=time.perf_counter() - wall0)
