@@ -6,7 +6,8 @@ position of its stop. It brakes when the deceleration needed to meet the stop or
 reaches the service deceleration ``b``; that deceleration is recomputed every step as
 ``v^2 / (2 d)``, which for the constant deceleration of a step lands the train on the stop exactly
 (``sim.vehicle.step_kinematics``). Between accelerating and braking the train coasts until its speed
-has fallen by the coasting band, then accelerates again (a band of 0 holds the speed: cruising).
+has fallen by the coasting band (at most a quarter of the limit), then accelerates again (a band of
+0 holds the speed: cruising).
 For a speed trace the control asks for the trace's speed at the end of the step.
 
 Modes: 0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising.
@@ -75,7 +76,7 @@ def train_control(t, s, v, mode, m, duty, loco, dt):
         return -min(need, b), BRAKE, False, v_lim
     if v > v_lim:
         return max(-b, (v_lim - v) / dt), BRAKE, False, v_lim
-    band = loco.coast_band_mps
+    band = min(loco.coast_band_mps, 0.25 * v_lim)  # a slow move (3 km/h over a hopper) keeps a usable band
     if band <= 0.0:
         a = min(loco.max_accel_mps2, (v_lim - v) / dt)
         return a, (CRUISE if v >= v_lim * (1.0 - 1e-9) else ACCEL), False, v_lim

@@ -43,8 +43,9 @@ def torque_for_power_Nm(omega_radps, p_el_W, p):
     torque of that largest output."""
     a = p.joule_loss_W / (p.rated_torque_Nm * p.rated_torque_Nm)
     q = p_el_W + p.noload_loss_W * omega_radps / p.rated_speed_radps
-    root = xp.sqrt(xp.fmax(omega_radps * omega_radps - 4.0 * a * q, 0.0))
-    return xp.if_else(omega_radps + root > 1e-12, 2.0 * q / xp.fmax(omega_radps + root, 1e-12), 0.0)
+    disc = omega_radps * omega_radps - 4.0 * a * q
+    root = xp.sqrt(xp.fmax(disc, 0.0))
+    return xp.if_else(disc > 0.0, 2.0 * q / xp.fmax(omega_radps + root, 1e-300), omega_radps / (2.0 * a))
 
 
 @equation

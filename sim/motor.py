@@ -69,10 +69,9 @@ def torque_from_electric_Nm(p_el_W, omega_radps, u_dc_V, p):
     demand beyond the largest the motor can return is clipped to that largest one."""
     a = joule_coeff_W_per_Nm2(omega_radps, u_dc_V, p)
     q = p_el_W - noload_loss_W(omega_radps, u_dc_V, p)
-    disc = xp.fmax(omega_radps * omega_radps + 4.0 * a * q, 0.0)
-    root = xp.sqrt(disc)
-    return xp.if_else(omega_radps + root > 1e-12, 2.0 * q / xp.fmax(omega_radps + root, 1e-12),
-                      -omega_radps / (2.0 * a))
+    disc = omega_radps * omega_radps + 4.0 * a * q
+    root = xp.sqrt(xp.fmax(disc, 0.0))
+    return xp.if_else(disc > 0.0, 2.0 * q / xp.fmax(omega_radps + root, 1e-300), -omega_radps / (2.0 * a))
 
 
 @equation

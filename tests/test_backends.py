@@ -1,0 +1,108 @@
+"""Every component equation evaluated through the compiled (numba), numpy and CasADi backends at random
+points must agree: they are the same source text, so any difference is a backend primitive that
+behaves differently (tolerance 1e-9 relative: double rounding only)."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from sim import aux, battery, engine, engine_control, generator, motor, vehicle, xp_casadi, xp_numpy
+from sim.backend import _REGISTRY, on
+
+RNG = np.random.default_rng(7)
+
+
+def cases_for(v):
+    """(equation, argument sampler) for every equation; samplers give points inside the limits."""
+    e, g, m, b, a = v.engine, v.generator, v.motor, v.battery, v.aux
+    U = lambda lo, hi: float(RNG.uniform(lo, hi))  # noqa: E731
+    w_e = lambda: U(e.idle_speed_radps, e.max_speed_radps)  # noqa: E731
+    w_m = lambda: U(0.0, 300.0)  # noqa: E731
+    abc = v.loco.resistance_N_per_kN
+    return [
+        (vehicle.specific_resistance_N_per_kN, lambda: (U(0, 25), abc)),
+        (vehicle.running_resistance_N, lambda: (U(0, 25), 74e3, abc, U(0, 2e6), v.wagons.resistance_N_per_kN[1])),
+        (vehicle.grade_force_N, lambda: (U(7e4, 2e6), U(-10, 10))),
+        (vehicle.adhesion_coefficient, lambda: (U(0, 25),)),
+        (vehicle.adhesion_limit_N, lambda: (U(0, 25), 74e3)),
+        (vehicle.effective_mass_kg, lambda: (74e3, 1.2, U(0, 2e6), 1.08)),
+        (vehicle.acceleration_mps2, lambda: (U(-2e5, 2e5), U(0, 5e4), U(8e4, 2e6))),
+        (vehicle.step_kinematics, lambda: (U(0, 25), U(-1, 1), 0.1)),
+        (motor.terminal_voltage_V, lambda: (w_m(), U(600, 900), m)),
+        (motor.flux_ratio, lambda: (w_m(), U(600, 900), m)),
+        (motor.noload_loss_W, lambda: (w_m(), U(600, 900), m)),
+        (motor.joule_coeff_W_per_Nm2, lambda: (w_m(), U(600, 900), m)),
+        (motor.electric_power_W, lambda: (U(-4000, 5000), w_m(), U(600, 900), m)),
+        (motor.torque_from_electric_Nm, lambda: (U(-2e5, 3.6e5), U(5, 300), U(600, 900), m)),
+        (motor.max_torque_Nm, lambda: (w_m(), m)),
+        (motor.shaft_speed_radps, lambda: (U(0, 25), m)),
+        (motor.motor_torque_for_force_Nm, lambda: (U(-2.5e5, 2.5e5), m)),
+        (motor.force_for_motor_torque_N, lambda: (U(-5000, 5000), m)),
+        (motor.max_force_N, lambda: (U(0, 25), m)),
+        (motor.converter_dc_power_W, lambda: (U(-1e6, 1e6), m)),
+        (motor.converter_ac_power_W, lambda: (U(-1e6, 1e6), m)),
+        (motor.traction_dc_power_W, lambda: (U(-2e5, 2.5e5), U(0.5, 25), U(600, 900), 1.0, m)),
+        (motor.force_for_dc_power_N, lambda: (U(-8e5, 1.2e6), U(0.5, 25), U(600, 900), m)),
+        (generator.loss_W, lambda: (w_e(), U(-500, 2600), g)),
+        (generator.electric_power_W, lambda: (w_e(), U(-500, 2600), g)),
+        (generator.efficiency, lambda: (w_e(), U(100, 2600), g)),
+        (generator.torque_for_power_Nm, lambda: (w_e(), U(-2e4, 3.5e5), g)),
+        (generator.rectifier_dc_power_W, lambda: (U(-1e5, 4e5), g)),
+        (generator.rectifier_ac_power_W, lambda: (U(-1e5, 4e5), g)),
+        (engine.max_torque_Nm, lambda: (w_e(), e)),
+        (engine.friction_torque_Nm, lambda: (w_e(), e)),
+        (engine.fuel_rate_kgps, lambda: (w_e(), U(-300, 2500), 1.0, e)),
+        (engine.engine_step, lambda: (w_e(), 1.0, w_e(), U(0, 2500), 0.1, e)),
+        (engine_control.ramp_W, lambda: (U(0, 4e5), U(0, 4e5), 0.1, e)),
+        (engine_control.optimal_speed_radps, lambda: (U(0, 4e5), e)),
+        (battery.open_circuit_V, lambda: (U(0, 1), b)),
+        (battery.resistance_ohm, lambda: (b,)),
+        (battery.current_A, lambda: (U(-1e6, 1e6), U(0.1, 1), b)),
+        (battery.terminal_voltage_V, lambda: (U(-1400, 1400), U(0.1, 1), b)),
+        (battery.power_limits_W, lambda: (U(0.1, 1), 0.1, b)),
+        (battery.soc_after, lambda: (U(0.1, 1), U(-1400, 1400), 0.1, b)),
+        (aux.aux_power_W, lambda: (1.0, 1.0, U(0, 4e5), 4.03e5, U(-1e6, 1e6), 1.46e6, 1.0, a)),
+        (aux.reservoir_pressure_bar, lambda: (U(8, 10), 1.0, 10.0, U(0, 1e6), 0.1, a)),
+        (aux.compressor_state, lambda: (U(8, 10.5), 1.0, a)),
+    ]
+
+
+def _flat(x):
+    return [float(v) for v in (x if isinstance(x, tuple) else (x,))]
+
+
+def test_every_equation_is_covered(hybrid744):
+    covered = {fn.py_func for fn, _ in cases_for(hybrid744)}
+    missing = [f.__module__ + "." + f.__name__ for f in _REGISTRY if f not in covered]
+    assert not missing, f"equations without a backend parity test: {missing}"
+    assert len(cases_for(hybrid744)) == N_CASES
+
+
+N_CASES = 44
+
+
+@pytest.mark.parametrize("index", range(N_CASES))
+def test_backends_agree(hybrid744, index):
+    fn, sample = cases_for(hybrid744)[index]
+    f_np = on(fn, xp_numpy)
+    f_ca = on(fn, xp_casadi)
+    for _ in range(20):
+        args = sample()
+        ref = _flat(fn(*args))
+        got_np = _flat(tuple(np.asarray(r).item() for r in (f_np(*args) if isinstance(f_np(*args), tuple) else (f_np(*args),))))
+        got_ca = f_ca(*args)
+        got_ca = _flat(tuple(float(ca.DM(r)) for r in (got_ca if isinstance(got_ca, tuple) else (got_ca,))))
+        np.testing.assert_allclose(got_np, ref, rtol=1e-9, atol=1e-9, err_msg=f"numpy vs numba: {fn.py_func.__name__}{args[:-1]}")
+        np.testing.assert_allclose(got_ca, ref, rtol=1e-9, atol=1e-9, err_msg=f"casadi vs numba: {fn.py_func.__name__}{args[:-1]}")
+
+
+def test_casadi_traces_symbolically(hybrid744):
+    """The traction chain becomes a CasADi expression with an exact gradient (checked against a central
+    difference, tolerance 1e-5 relative: the difference quotient's own error)."""
+    f = ca.MX.sym("f")
+    expr = on(motor.traction_dc_power_W, xp_casadi)(f, 5.0, 750.0, 1.0, hybrid744.motor)
+    fun = ca.Function("p", [f], [expr, ca.jacobian(expr, f)])
+    p0, dp = (float(x) for x in fun(1.0e5))
+    h = 1.0
+    fd = (float(fun(1.0e5 + h)[0]) - float(fun(1.0e5 - h)[0])) / (2 * h)
+    assert abs(dp - fd) <= 1e-5 * abs(fd)
+    assert p0 > 1.0e5 * 5.0  # DC power exceeds wheel power: the chain has losses

@@ -1,0 +1,136 @@
+"""Whole-plant runs: energy balance, stops, the conventional rule, an infeasible duty."""
+import math
+
+import numpy as np
+import pytest
+
+from ems.rules import Conventional
+from sim.duty import load_duty
+from sim.simulator import simulate
+from tests.conftest import CASES, DUTIES
+
+
+@pytest.fixture(scope="module")
+def duty5():
+    return load_duty(CASES / "duties" / "duty5.toml")
+
+
+@pytest.mark.parametrize("duty_path", DUTIES + [CASES / "duties" / "trace_example.csv"], ids=lambda p: p.stem)
+@pytest.mark.parametrize("vehicle", ["loco744", "hybrid744"])
+def test_energy_balance_closes_on_every_shipped_duty(request, vehicle, duty_path):
+    """Every block passes on what the next receives; kinetic energy and battery energy are computed from
+    speeds and SOC independently of the forces, so the balance is a real check. Required: 1e-6."""
+    v = request.getfixturevalue(vehicle)
+    r = simulate(v, load_duty(duty_path), Conventional())
+    s = r.summary()
+    assert s["completed"], s["status"]
+    assert s["energy_balance_rel"] < 1e-6
+    bus = (r.series["P_gen_dc_W"] + r.series["P_batt_W"] - r.series["P_trac_dc_W"] - r.series["P_aux_W"]
+           - r.series["P_res_W"])
+    assert np.max(np.abs(bus)) < 1e-6 * 1e6  # DC-bus power balance every step, to a microwatt per MW
+
+
+def test_train_stops_exactly_at_every_stop(loco744, duty5):
+    """Braking with v^2 / (2 d) recomputed each step lands on the stop; the path position at each arrival
+    equals the duty's stop position to 1 micrometre per kilometre (rounding of the summed distances)."""
+    r = simulate(loco744, duty5, Conventional())
+    s = r.series
+    ends = duty5.arrays.move_s_end_m
+    for m, t_arr in enumerate(r.arrivals):
+        assert t_arr > 0, f"move {m} never arrived"
+        k = int(np.argmin(np.abs(s["t_s"] - t_arr)))
+        assert s["v_mps"][k] == 0.0
+        assert s["s_m"][k] == pytest.approx(ends[m], rel=1e-9, abs=1e-6)
+
+
+def test_paper_duty5_duration_diesel(loco744, duty5):
+    """Paper: duty 5 lasts 85.9 min with the diesel 744. Our duty and train control give a duration within
+    3 % (the duty is reconstructed from the paper's description, its figures are missing)."""
+    s = simulate(loco744, duty5, Conventional()).summary()
+    assert s["duration_s"] / 60 == pytest.approx(85.9, rel=0.03)
+    assert s["moving_share"] < 0.6  # paper: a shunter idles more than 40 % of its time
+
+
+def _duty(tmp_path, text, name="d"):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(f'name = "{name}"\n' + text)
+    return load_duty(p)
+
+
+LONG_DWELL = """
+[track]
+grade = [[0.0, 0.0]]
+speed_limit = [[0.0, 30.0]]
+[start]
+dwell_s = 60
+[[move]]
+to_m = 400.0
+dwell_s = 1200
+[[move]]
+to_m = 0.0
+dwell_s = 30
+"""
+
+
+def test_conventional_idles_15_minutes_then_stops_and_restarts(loco744, tmp_path):
+    """A 20-minute dwell: the engine idles 900 s from the arrival, stops, restarts at departure (one start);
+    after the duty it idles 900 s more, then the run ends."""
+    r = simulate(loco744, _duty(tmp_path, LONG_DWELL), Conventional())
+    s = r.series
+    t_arr = r.arrivals[0]
+    on = s["engine_on"]
+    t = s["t_s"]
+    assert on[(t > t_arr + 10) & (t < t_arr + 899)].min() == 1.0
+    assert on[(t > t_arr + 901) & (t < t_arr + 1199)].max() == 0.0
+    assert on[(t > t_arr + 1201) & (t < r.arrivals[1])].min() == 1.0
+    summ = r.summary()
+    assert summ["engine_starts"] == 1
+    assert summ["after_duty_s"] == pytest.approx(900.0, abs=0.2)
+    # stopped engine: speed decays by friction (never negative), no fuel
+    off = on == 0
+    assert np.all(s["n_eng_rpm"][off] >= 0) and np.all(s["fuel_rate_kgps"][off] == 0)
+
+
+def test_too_heavy_for_the_grade_is_not_capable(loco744, tmp_path):
+    """5000 t on 20 per mille needs 5074 t * 9.81 * (20 + 1.3) N/kN = 1060 kN, four times the adhesion limit:
+    the run ends as not completed, stalled, with finite numbers."""
+    d = _duty(tmp_path, """
+[track]
+grade = [[0.0, 20.0]]
+speed_limit = [[0.0, 30.0]]
+[start]
+dwell_s = 10
+[[move]]
+to_m = 1000.0
+hauled_t = 5000
+wagons = 60
+wagon_type = "T4"
+dwell_s = 10
+""")
+    r = simulate(loco744, d, Conventional())
+    s = r.summary()
+    assert not s["completed"]
+    assert "stalled" in s["status"]
+    assert all(math.isfinite(x) for x in (s["fuel_kg"], s["energy_balance_rel"]))
+    assert s["energy_balance_rel"] < 1e-6
+
+
+def test_power_shortage_shows_as_time_lost(loco744, duty5):
+    """The 744's engine ramp and power limit delay heavy starts: time lost is positive and named."""
+    s = simulate(loco744, duty5, Conventional()).summary()
+    assert s["time_lost_s"] > 0 and s["traction_limited_s"] > 0
+    assert s["time_lost_where"].startswith("move ")
+
+
+def test_repeated_runs_are_identical(hybrid744, duty5):
+    a = simulate(hybrid744, duty5, Conventional())
+    b = simulate(hybrid744, duty5, Conventional())
+    assert np.array_equal(a.data, b.data)
+
+
+def test_log_every_keeps_the_totals(hybrid744, duty5):
+    """Logging every 10th step changes only the log, not the physics."""
+    full = simulate(hybrid744, duty5, Conventional())
+    thin = simulate(hybrid744, duty5, Conventional(), log_every=10)
+    assert thin.summary()["fuel_kg"] == full.summary()["fuel_kg"]
+    assert len(thin.data) == pytest.approx(len(full.data) / 10, abs=2)
