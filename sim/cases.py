@@ -12,6 +12,7 @@ import csv
 import math
 import tomllib
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +24,17 @@ from sim.params import (AuxParams, BatteryParams, BrakeParams, EngineParams, Gen
                         LocoParams, MotorParams, Vehicle, WagonTypes)
 
 RPM = math.pi / 30.0
+
+
+class _FrictionOnly(NamedTuple):
+    """The friction fields of EngineParams, to evaluate eq. 3 before the engine object exists."""
+    displacement_m3: float
+    stroke_m: float
+    fmep_const_Pa: float
+    fmep_pmax_coeff: float
+    fmep_cm_Pa_per_mps: float
+    fmep_cm2_Pa_per_mps2: float
+    peak_pressure_Pa: float
 KMH = 1.0 / 3.6
 
 # wagon resistance (N/kN, V in km/h; parameters.md: Czech formulas) and rotating-mass coefficients
@@ -136,17 +148,21 @@ def read_bsfc_map(path):
     return rpm, maxtrq, torque, bsfc
 
 
-def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle_rpm, idle_fuel_kgps=None):
+def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle_rpm, idle_fuel_kgps,
+                   friction_power_W):
     """Fuel-rate table [kg/s] on (speed [rad/s], torque [N m]) from a BSFC map scaled in speed and torque.
 
     * BSFC shape kept; torques and speeds multiplied by the scales (a rating of another power/speed);
     * cells above the full-load torque are filled with the BSFC of the last valid cell of the row
       (the engine never runs there: the torque limit comes first; the fill only keeps the bilinear
       interpolation at the limit free of holes);
-    * a zero-torque column: fuel rate extrapolated linearly from the two lowest torques (Willans
-      line), then scaled so that it equals ``idle_fuel_kgps`` at idle speed when that is given;
     * a row at idle speed if the map starts above it: the lowest row's BSFC held (fuel rate in
-      proportion to speed).
+      proportion to speed);
+    * a zero-torque column (no-load fuel): Willans' model, the fuel that overcomes friction,
+      proportional to the friction power ``friction_power_W(omega)`` and equal to ``idle_fuel_kgps``
+      at idle speed. (Extrapolating the part-load map to zero torque instead gives a no-load fuel
+      almost flat in speed, which makes high speeds look cheapest at low power; the map's part load
+      is itself an estimate.) It is kept below the map's first column so that fuel rises with torque.
     """
     speed = rpm * speed_scale
     trq = torque * torque_scale
@@ -161,10 +177,9 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
         mt = np.concatenate([[mt[0]], mt])
     omega = speed * RPM
     rate = b * 1e-3 / 3.6e6 * trq[None, :] * omega[:, None]  # g/kWh * W -> kg/s
-    slope = (rate[:, 1] - rate[:, 0]) / (trq[1] - trq[0])
-    zero = np.maximum(rate[:, 0] - slope * trq[0], 1e-6 * rate[:, 0])
-    if idle_fuel_kgps is not None:
-        zero *= idle_fuel_kgps / np.interp(idle_rpm * RPM, omega, zero)
+    pf = friction_power_W(omega)
+    zero = idle_fuel_kgps * pf / np.interp(idle_rpm * RPM, omega, pf)
+    zero = np.minimum(zero, 0.9 * rate[:, 0])
     table = np.hstack([zero[:, None], rate])
     return omega, np.concatenate([[0.0], trq]), table, omega.copy(), mt
 
@@ -211,7 +226,7 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
     cyl = top.pos("cylinders", integer=True)
     boost = top.pos("boost_factor")
     inertia = top.pos("inertia_kgm2")
-    idle_fuel = top.num("idle_fuel_lph", default=-1.0)
+    idle_fuel = top.pos("idle_fuel_lph")
     density = top.pos("fuel_density_kg_per_l", default=0.835) * 1000.0
     lhv = top.pos("fuel_lhv_MJ_per_kg", default=42.7) * 1e6
     fr = _Section(path, "engine.friction", data.get("friction", {}))
@@ -231,10 +246,17 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
     rpm, maxtrq, torque, bsfc = read_bsfc_map(map_file)
     speed_scale = (rated_w / RPM) / rpm[-1]
     torque_scale = rated_W / (maxtrq[-1] * rated_w)
+    displacement = cyl * math.pi / 4.0 * bore * bore * stroke
+    friction = dict(displacement_m3=displacement, stroke_m=stroke, fmep_const_Pa=c0, fmep_pmax_coeff=c1,
+                    fmep_cm_Pa_per_mps=c2, fmep_cm2_Pa_per_mps2=c3, peak_pressure_Pa=boost * pmax_na)
+
+    def friction_power_W(w):
+        from sim import engine as eng_eq
+        return on(eng_eq.friction_torque_Nm, xp_numpy)(w, _FrictionOnly(**friction)) * w
+
     omega, trq, table, mt_w, mt = build_fuel_map(
         rpm, maxtrq, torque, bsfc, speed_scale=speed_scale, torque_scale=torque_scale, idle_rpm=idle_w / RPM,
-        idle_fuel_kgps=(idle_fuel * density / 1000.0 / 3600.0) if idle_fuel > 0 else None)
-    displacement = cyl * math.pi / 4.0 * bore * bore * stroke
+        idle_fuel_kgps=idle_fuel * density / 1000.0 / 3600.0, friction_power_W=friction_power_W)
     return name, EngineParams(
         rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
         inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,

@@ -140,20 +140,20 @@ class Result:
         }
 
     def component_efficiency(self) -> dict:
-        """Energy-weighted mean efficiency of each block over the run (output / input)."""
+        """Mean efficiency of the engine (brake work / fuel energy) and the generator (electric output /
+        shaft input) over the run, and every block's losses [kWh]. The traction chain works in both
+        directions (motoring and recuperation), so its losses are given rather than one efficiency."""
         e = self.energy
         fuel = e[E_FUEL]
-        eng_out = fuel - e[E_ENGINE_LOSS]
-        def ratio(out, loss):
-            return float(out / (out + loss)) if out + loss > 0 else None
-        motor_in = abs(e[E_WHEEL_TRACTION]) + e[E_GEAR_LOSS] + e[E_MOTOR_LOSS]
+        brake_work = fuel - e[E_ENGINE_LOSS]
+        gen_in = brake_work - e[E_ROTOR_KINETIC]
         return {
-            "engine": float(eng_out / fuel) if fuel > 0 else None,
-            "generator": ratio(max(eng_out - e[E_ROTOR_KINETIC] - e[E_GEN_LOSS], 0.0), e[E_GEN_LOSS]),
-            "traction_motors_and_gear": ratio(max(motor_in - e[E_GEAR_LOSS] - e[E_MOTOR_LOSS], 0.0),
-                                              e[E_GEAR_LOSS] + e[E_MOTOR_LOSS]),
-            "converter": ratio(motor_in, e[E_CONV_LOSS]),
-            "battery_round_trip_loss_kWh": float(e[E_BATT_LOSS]) / J_PER_KWH,
+            "engine": float(brake_work / fuel) if fuel > 0 else None,
+            "generator": float((gen_in - e[E_GEN_LOSS]) / gen_in) if gen_in > 0 else None,
+            "losses_kWh": {name: float(e[i]) / J_PER_KWH for i, name in (
+                (E_ENGINE_LOSS, "engine"), (E_GEN_LOSS, "generator"), (E_RECT_LOSS, "rectifier"),
+                (E_BATT_LOSS, "battery"), (E_CONV_LOSS, "traction_converter"), (E_MOTOR_LOSS, "traction_motors"),
+                (E_GEAR_LOSS, "gears"))},
         }
 
     def to_csv(self, path) -> Path:
