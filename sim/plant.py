@@ -302,23 +302,15 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     air = aux_eq.reservoir_pressure_bar(st[S_AIR_BAR], st[S_COMPRESSOR] * awake, vehicles, -f_mech * vm, dt, aux)
     st[S_AIR_BAR] = air
     st[S_COMPRESSOR] = aux_eq.compressor_state(air, st[S_COMPRESSOR], aux) * awake
-    if not duty_done:
-        if on:
-            st[S_ENGINE_ON_T] += dt
-            if v1 == 0.0 and v0 == 0.0:  # idling: running while the train stands
-                st[S_IDLE_T] += dt
-        if v1 > 0.0 or v0 > 0.0:
-            st[S_MOVING_T] += dt
-        st[S_PEAK_ENG] = max(st[S_PEAK_ENG], p_eng)
-        st[S_PEAK_DIS] = max(st[S_PEAK_DIS], p_batt)
-        st[S_PEAK_CH] = max(st[S_PEAK_CH], -p_batt)
-    else:
-        if on:
-            st[S_ENGINE_ON_T] += dt
+    if on:
+        st[S_ENGINE_ON_T] += dt
+        if duty_done or (v1 == 0.0 and v0 == 0.0):  # idling: running while the train stands
             st[S_IDLE_T] += dt
-        st[S_PEAK_ENG] = max(st[S_PEAK_ENG], p_eng)
-        st[S_PEAK_DIS] = max(st[S_PEAK_DIS], p_batt)
-        st[S_PEAK_CH] = max(st[S_PEAK_CH], -p_batt)
+    if not duty_done and (v1 > 0.0 or v0 > 0.0):
+        st[S_MOVING_T] += dt
+    st[S_PEAK_ENG] = max(st[S_PEAK_ENG], p_eng)
+    st[S_PEAK_DIS] = max(st[S_PEAK_DIS], p_batt)
+    st[S_PEAK_CH] = max(st[S_PEAK_CH], -p_batt)
 
     # ---- log ----------------------------------------------------------------------------------------
     row[CH_t_s] = t1

@@ -41,6 +41,20 @@ def clip(x, lo, hi):
 
 
 @jit
+def bracket(x, xs):
+    """Index i of the grid cell [xs[i], xs[i+1]] that holds x (binary search; x clamped to the grid)."""
+    lo = 0
+    hi = xs.shape[0] - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@jit
 def interp1(x, xs, ys):
     """Piecewise-linear interpolation on an increasing grid ``xs``, held constant outside it."""
     n = xs.shape[0]
@@ -48,41 +62,18 @@ def interp1(x, xs, ys):
         return ys[0]
     if x >= xs[n - 1]:
         return ys[n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if xs[mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    w = (x - xs[lo]) / (xs[hi] - xs[lo])
-    return ys[lo] + w * (ys[hi] - ys[lo])
+    i = bracket(x, xs)
+    w = (x - xs[i]) / (xs[i + 1] - xs[i])
+    return ys[i] + w * (ys[i + 1] - ys[i])
 
 
 @jit
 def interp2(x, y, xs, ys, table):
     """Bilinear interpolation of ``table[i, j]`` at (xs[i], ys[j]); clamped to the grid's edges."""
-    nx = xs.shape[0]
-    ny = ys.shape[0]
-    x = clip(x, xs[0], xs[nx - 1])
-    y = clip(y, ys[0], ys[ny - 1])
-    i = 0
-    hi = nx - 1
-    while hi - i > 1:
-        mid = (i + hi) // 2
-        if xs[mid] <= x:
-            i = mid
-        else:
-            hi = mid
-    j = 0
-    hj = ny - 1
-    while hj - j > 1:
-        mid = (j + hj) // 2
-        if ys[mid] <= y:
-            j = mid
-        else:
-            hj = mid
+    x = clip(x, xs[0], xs[xs.shape[0] - 1])
+    y = clip(y, ys[0], ys[ys.shape[0] - 1])
+    i = bracket(x, xs)
+    j = bracket(y, ys)
     u = (x - xs[i]) / (xs[i + 1] - xs[i])
     w = (y - ys[j]) / (ys[j + 1] - ys[j])
     return ((1.0 - u) * (1.0 - w) * table[i, j] + u * (1.0 - w) * table[i + 1, j]
