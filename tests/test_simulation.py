@@ -134,3 +134,30 @@ def test_log_every_keeps_the_totals(hybrid744, duty5):
     thin = simulate(hybrid744, duty5, Conventional(), log_every=10)
     assert thin.summary()["fuel_kg"] == full.summary()["fuel_kg"]
     assert len(thin.data) == pytest.approx(len(full.data) / 10, abs=2)
+
+
+def test_reversal_turns_the_grade_and_returns_the_potential_energy(loco744, tmp_path):
+    """Up 500 m of a 10 per mille grade and back: the grade force pushes against the train going up and
+    with it coming down, and the potential energy over the round trip is zero (to 1e-9 of m g h =
+    74 t * 9.81 * 5 m = 3.63 MJ)."""
+    d = _duty(tmp_path, """
+[track]
+grade = [[0.0, 10.0]]
+speed_limit = [[0.0, 20.0]]
+[start]
+dwell_s = 5
+[[move]]
+to_m = 500.0
+dwell_s = 5
+[[move]]
+to_m = 0.0
+dwell_s = 5
+""")
+    r = simulate(loco744, d, Conventional())
+    s = r.series
+    up = (s["move"] == 0) & (s["v_mps"] > 0)
+    down = (s["move"] == 1) & (s["v_mps"] > 0)
+    assert np.all(s["F_grade_N"][up] > 0) and np.all(s["F_grade_N"][down] < 0)
+    assert s["x_m"][-1] == pytest.approx(0.0, abs=1e-6)
+    pot = r.energy_balance()["terms_kWh"]["potential"] * 3.6e6
+    assert abs(pot) < 1e-9 * 74e3 * 9.81 * 5.0
