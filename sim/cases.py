@@ -212,7 +212,7 @@ def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed
 def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
     path = Path(path)
     data = _read_toml(path)
-    top = _Section(path, "engine", data)
+    top = _Section(path, "engine", {k: v for k, v in data.items() if k not in ("friction", "fuel_map")})
     name = top.text("name")
     top.text("source", "")
     rated_W = top.pos("rated_power_kW", scale=1e3)
@@ -240,8 +240,6 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
     map_file = (path.parent / fm.text("file")).resolve()
     fm.text("source", "")
     fm.done()
-    data_keys = set(data) - {"friction", "fuel_map"}
-    top.table = {k: data[k] for k in data_keys}
     top.done()
     rpm, maxtrq, torque, bsfc = read_bsfc_map(map_file)
     speed_scale = (rated_w / RPM) / rpm[-1]

@@ -26,7 +26,6 @@ the previous step.
 import math
 
 import numba
-import numpy as np
 
 from ems.base import (OBS_DT, OBS_DUTY_DONE, OBS_ENGINE_ON, OBS_MODE, OBS_OMEGA, OBS_P_CH_MAX,
                       OBS_P_DIS_MAX, OBS_P_GEN_MAX, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_T, OBS_V)

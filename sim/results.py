@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.channels import CHANNELS, INDEX
+from sim.channels import CHANNELS
 from sim.state import (E_AUX, E_AUX_UNSERVED, E_BATT_INTERNAL, E_BATT_LOSS, E_CONV_LOSS, E_ENGINE_LOSS,
                        E_FUEL, E_GEAR_LOSS, E_GEN_LOSS, E_KINETIC, E_MECH_BRAKE, E_MOTOR_LOSS,
                        E_POTENTIAL, E_RECT_LOSS, E_RECUPERATED, E_RESISTOR, E_ROTOR_KINETIC, E_RUNNING,

@@ -50,7 +50,7 @@ def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, loco,
     return k, n_rows
 
 
-def _initial_state(vehicle, controller, dt_s):
+def _initial_state(vehicle, controller):
     st = np.zeros(N_STATE)
     st[S_MOVE] = -1.0  # standing before the first movement
     on = controller.engine_on_at_start()
@@ -81,7 +81,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
     ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == 0 else d.trace_t_s[-1]
     if t_limit_s is None:
         t_limit_s = 4.0 * ideal_end + 4.0 * 3600.0
-    st = _initial_state(vehicle, controller, dt_s)
+    st = _initial_state(vehicle, controller)
     st[S_DWELL] = d.start_dwell_s if d.kind == 0 else 0.0
     acc = np.zeros(N_ENERGY)
     cs = np.array(controller.initial_state(), dtype=np.float64)

@@ -1,7 +1,6 @@
 """Hand calculations for each component, with the reason for each tolerance."""
 import math
 
-import numpy as np
 import pytest
 
 from sim import battery, engine, generator, motor, vehicle
