@@ -1,4 +1,4 @@
-"""Command line: ``ems simulate`` (more subcommands arrive with the strategies and optimisers).
+"""Command line: ``ems simulate`` (one run) and ``ems reproduce`` (the paper's study).
 
 Bad input (a missing or malformed case file, an unknown strategy, a bad option value) is reported as
 one line on stderr naming the file, the field and the value, with exit code 2 and no traceback.
@@ -6,7 +6,6 @@ one line on stderr naming the file, the field and the value, with exit code 2 an
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -30,14 +29,19 @@ def _positive(name):
     return parse
 
 
-def _count(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--log-every must be a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"--log-every must be >= 1, got {text!r}")
-    return v
+def _count_named(name):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {text!r}")
+        return v
+    return parse
+
+
+_count = _count_named("--log-every")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,10 +57,19 @@ def build_parser():
     s.add_argument("--vehicle", default="cases/vehicles/loco744.toml", help="vehicle case (TOML)")
     s.add_argument("--duty", default="cases/duties/duty5.toml", help="duty case (TOML, or a CSV speed trace)")
     s.add_argument("--strategy", default="conventional", help="energy-management strategy")
+    s.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                   help="strategy option, e.g. soc_start=0.4 or min_on_s=300 (repeatable)")
     s.add_argument("--dt", type=_positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
     s.add_argument("--log-every", type=_count, default=1, help="log every N-th step (default 1)")
     s.add_argument("--out", help="folder for the time series (CSV) and figures")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+
+    r = sub.add_parser("reproduce", help="the paper's study: 3 variants x 8 duties, report beside the paper's figures")
+    r.add_argument("--cases", default="cases", help="case folder with vehicles/ and duties/ (default cases)")
+    r.add_argument("--out", default="reports/paper", help="report folder (default reports/paper)")
+    r.add_argument("--dt", type=_positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
+    r.add_argument("--workers", type=_count_named("--workers"), default=None, help="processes (default: all cores)")
+    r.add_argument("--json", action="store_true", help="print the whole table as one JSON object")
     return p
 
 
@@ -90,6 +103,20 @@ def print_summary(result, out=sys.stdout):
     w(f"  {s['steps']} steps in {s['wall_s']:.2f} s\n")
 
 
+def _options(pairs):
+    """NAME=VALUE strings to a dict of floats."""
+    out = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--option: expected NAME=number, got {pair!r}") from None
+        if not sep or not name.strip() or not math.isfinite(out[name.strip()]):
+            raise UsageError(f"--option: expected NAME=number, got {pair!r}")
+    return out
+
+
 def cmd_simulate(args):
     from ems.rules import make_controller
     from sim.cases import load_vehicle
@@ -98,8 +125,11 @@ def cmd_simulate(args):
 
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
+    options = _options(args.option)
     try:
-        controller = make_controller(args.strategy)
+        controller = make_controller(args.strategy, vehicle, **options)
+    except TypeError as exc:  # an option the strategy does not have
+        raise UsageError(f"--option: strategy {args.strategy!r} has no such option ({exc})") from None
     except ValueError as exc:
         raise UsageError(f"--strategy: {exc}") from None
     result = simulate(vehicle, duty, controller, dt_s=args.dt, log_every=args.log_every)
@@ -110,8 +140,8 @@ def cmd_simulate(args):
         from sim.plots import write_figures
         write_figures(result.series, out, stem)
     if args.json:
-        summary = result.summary()
-        print(json.dumps(summary, default=_json_default))
+        from ems.reproduce import dumps
+        print(dumps(result.summary()))
     else:
         print_summary(result)
         if args.out:
@@ -119,19 +149,34 @@ def cmd_simulate(args):
     return 0 if result.completed else 1
 
 
-def _json_default(x):
-    if hasattr(x, "item"):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {x!r}")
+def cmd_reproduce(args):
+    from ems.reproduce import dumps, reproduce
+    cases = Path(args.cases)
+    if not (cases / "vehicles").is_dir() or not (cases / "duties").is_dir():
+        raise UsageError(f"--cases: {cases} has no vehicles/ and duties/ folders")
+    table = reproduce(cases, Path(args.out), dt_s=args.dt, workers=args.workers)
+    if args.json:
+        print(dumps(table))
+    else:
+        for c in table["paper"]:
+            aim = "" if c["within_aim"] is None else ("  (within 5 pp)" if c["within_aim"] else "  (NOT within 5 pp)")
+            print(f"{c['what']:<42s} ours {c['ours']:6.1f}  paper {c['paper']:6.1f}{aim}")
+        bad = [f"{r['duty']}/{r['variant']}" for r in table["runs"] if not r["completed"]]
+        print(f"{len(table['runs'])} runs, {len(bad)} not completed{': ' + ', '.join(bad) if bad else ''}; "
+              f"wrote {args.out}/report.md")
+    return 0 if all(r["completed"] for r in table["runs"]) else 1
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        return {"simulate": cmd_simulate}[args.command](args)
+        return {"simulate": cmd_simulate, "reproduce": cmd_reproduce}[args.command](args)
     except (CaseError, UsageError) as exc:
         sys.stderr.write(f"ems: error: {exc}\n")
         return 2
+    except BrokenPipeError:  # output piped into `head`: stop quietly
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

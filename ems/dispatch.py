@@ -5,16 +5,30 @@ simulator calls this one function, and every compiled strategy adds a branch her
 """
 import numba
 
-from ems.base import KIND_CONVENTIONAL, KIND_SETPOINT
-from ems.rules import conventional_decide
+from ems.base import (
+    KIND_BATTERY_PREFERRED,
+    KIND_CONVENTIONAL,
+    KIND_DIESEL_PREFERRED,
+    KIND_SETPOINT,
+)
+from ems.rules import (
+    NO_CAP_W,
+    battery_preferred_decide,
+    conventional_decide,
+    diesel_preferred_decide,
+)
 
 
 @numba.njit(cache=True)
 def decide(kind, p, cs, obs):
-    """(engine_on, generator DC power request [W], run finished) for controller ``kind``."""
+    """(engine_on, generator DC power request [W], battery charge cap [W], run finished) for ``kind``."""
     if kind == KIND_CONVENTIONAL:
         return conventional_decide(p, cs, obs)
+    if kind == KIND_DIESEL_PREFERRED:
+        return diesel_preferred_decide(p, cs, obs)
+    if kind == KIND_BATTERY_PREFERRED:
+        return battery_preferred_decide(p, cs, obs)
     if kind == KIND_SETPOINT:
         # cs = [engine_on, power request, finished], written by the Python side between segments
-        return cs[0] != 0.0, cs[1], cs[2] != 0.0
-    return False, 0.0, True
+        return cs[0] != 0.0, cs[1], NO_CAP_W, cs[2] != 0.0
+    return False, 0.0, NO_CAP_W, True

@@ -8,7 +8,8 @@ Order within a step of length dt:
    mechanical braking;
 2. traction chain forward: DC power the converter needs for that force at the step's mean speed;
 3. auxiliaries (loads of the previous step), battery limits at the present SOC;
-4. energy management (``ems.dispatch.decide``): engine on/off and the generator set's power request;
+4. energy management (``ems.dispatch.decide``): engine on/off, the generator set's power request and a
+   cap on battery charging;
 5. engine controller and engine (eqs. 1-10), generator (eqs. 29-31) and rectifier: the DC power the
    generator set actually delivers;
 6. DC bus: if sources (generator + battery discharge limit) cannot feed the traction and aux, the
@@ -167,11 +168,13 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     obs[OBS_OMEGA] = st[S_OMEGA]
     obs[OBS_V] = v0
     obs[OBS_P_GEN_MAX] = eng.rated_power_W
-    on, p_gen_req, finished = decide(kind, cp, cs, obs)
+    on, p_gen_req, p_ch_cap, finished = decide(kind, cp, cs, obs)
     p_gen_req = max(p_gen_req, 0.0) if on else 0.0
+    p_ch_max = min(p_ch_max, max(p_ch_cap, 0.0))
 
     # ---- 5. engine controller, engine, generator ----------------------------------------------------
-    omega0 = st[S_OMEGA]
+    omega_before = st[S_OMEGA]
+    omega0 = omega_before
     if on and not engine_on0:
         st[S_STARTS] += 1.0
         if omega0 < eng.idle_speed_radps:  # "start is very fast with full torque available at idle"
@@ -280,7 +283,7 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     p_eng = t_eng * w_mean
     acc[E_FUEL] += p_fuel * dt
     acc[E_ENGINE_LOSS] += (p_fuel - p_eng) * dt
-    acc[E_ROTOR_KINETIC] += 0.5 * eng.inertia_kgm2 * (omega1 * omega1 - omega0 * omega0)
+    acc[E_ROTOR_KINETIC] += 0.5 * eng.inertia_kgm2 * (omega1 * omega1 - omega_before * omega_before)  # incl. a start
     acc[E_GEN_LOSS] += (m_load * w_mean - p_gen_ac) * dt
     acc[E_RECT_LOSS] += (p_gen_ac - p_gen_dc) * dt
 

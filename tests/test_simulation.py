@@ -19,12 +19,13 @@ def duty5():
 @pytest.mark.parametrize("vehicle", ["loco744", "hybrid744"])
 def test_energy_balance_closes_on_every_shipped_duty(request, vehicle, duty_path):
     """Every block passes on what the next receives; kinetic energy and battery energy are computed from
-    speeds and SOC independently of the forces, so the balance is a real check. Required: 1e-6."""
+    speeds and SOC independently of the forces, so the balance is a real check. Required: 1e-9 (the sums
+    of ~1e5 steps round at ~1e-12 relative; an engine start not booked in the rotor energy leaks 3e-5)."""
     v = request.getfixturevalue(vehicle)
     r = simulate(v, load_duty(duty_path), Conventional())
     s = r.summary()
     assert s["completed"], s["status"]
-    assert s["energy_balance_rel"] < 1e-6
+    assert s["energy_balance_rel"] < 1e-9
     bus = (r.series["P_gen_dc_W"] + r.series["P_batt_W"] - r.series["P_trac_dc_W"] - r.series["P_aux_W"]
            - r.series["P_res_W"])
     assert np.max(np.abs(bus)) < 1e-6 * 1e6  # DC-bus power balance every step, to a microwatt per MW
@@ -112,7 +113,7 @@ dwell_s = 10
     assert not s["completed"]
     assert "stalled" in s["status"]
     assert all(math.isfinite(x) for x in (s["fuel_kg"], s["energy_balance_rel"]))
-    assert s["energy_balance_rel"] < 1e-6
+    assert s["energy_balance_rel"] < 1e-9
 
 
 def test_power_shortage_shows_as_time_lost(loco744, duty5):
