@@ -19,13 +19,14 @@ from typing import Protocol
 import numpy as np
 
 OBS_T, OBS_DT, OBS_MODE, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_P_DIS_MAX, OBS_P_CH_MAX, OBS_DUTY_DONE, \
-    OBS_ENGINE_ON, OBS_OMEGA, OBS_V, OBS_P_GEN_MAX = range(13)
-N_OBS = 13
+    OBS_ENGINE_ON, OBS_OMEGA, OBS_V, OBS_P_GEN_MAX, OBS_MOVE = range(14)
+N_OBS = 14  # OBS_MOVE: index of the present movement (-1 before the first departure; kept while dwelling)
 
 KIND_CONVENTIONAL = 0
 KIND_SETPOINT = 1
 KIND_DIESEL_PREFERRED = 2
 KIND_BATTERY_PREFERRED = 3
+KIND_PLAN = 4
 
 
 class Controller(Protocol):

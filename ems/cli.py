@@ -17,6 +17,10 @@ class UsageError(ValueError):
     """An option value is wrong."""
 
 
+class SolverError(RuntimeError):
+    """An optimiser gave no usable answer (its status is in the message)."""
+
+
 def _positive(name):
     def parse(text):
         try:
@@ -25,6 +29,18 @@ def _positive(name):
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
         if not (v > 0 and math.isfinite(v)):
             raise argparse.ArgumentTypeError(f"{name} must be > 0, got {text!r}")
+        return v
+    return parse
+
+
+def _nonnegative(name):
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (v >= 0 and math.isfinite(v)):
+            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
         return v
     return parse
 
@@ -63,6 +79,19 @@ def build_parser():
     s.add_argument("--log-every", type=_count, default=1, help="log every N-th step (default 1)")
     s.add_argument("--out", help="folder for the time series (CSV) and figures")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+
+    o = sub.add_parser("optimize", help="fuel-optimal engine/battery split of a known duty, replayed in the simulator")
+    o.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="vehicle case (TOML, with a battery)")
+    o.add_argument("--duty", default="cases/duties/duty5.toml", help="duty case")
+    o.add_argument("--method", default="nlp", choices=["nlp"], help="nlp: CasADi + IPOPT (default)")
+    o.add_argument("--dt", type=_positive("--dt"), default=1.0, help="decision interval [s] (default 1)")
+    o.add_argument("--soc-end", type=_positive("--soc-end"), default=None, help="terminal SOC (default: the start)")
+    o.add_argument("--min-on", type=_nonnegative("--min-on"), default=0.0, help="minimum engine on-time [s]")
+    o.add_argument("--min-off", type=_nonnegative("--min-off"), default=0.0, help="minimum engine off-time [s]")
+    o.add_argument("--start-cost", type=_nonnegative("--start-cost"), default=None,
+                   help="fuel cost of a start [kg] (default: the rotor spin-up, about 4 g)")
+    o.add_argument("--out", help="folder for the plan (CSV) and figures")
+    o.add_argument("--json", action="store_true", help="print one JSON object")
 
     r = sub.add_parser("reproduce", help="the paper's study: 3 variants x 8 duties, report beside the paper's figures")
     r.add_argument("--cases", default="cases", help="case folder with vehicles/ and duties/ (default cases)")
@@ -125,6 +154,9 @@ def cmd_simulate(args):
 
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
+    if args.strategy == "nlp":
+        _, result, report = _planned(vehicle, duty, dt_s=1.0, sim_dt_s=args.dt, log_every=args.log_every)
+        return _report_run(args, vehicle, duty, result, extra=report)
     options = _options(args.option)
     try:
         controller = make_controller(args.strategy, vehicle, **options)
@@ -133,6 +165,11 @@ def cmd_simulate(args):
     except ValueError as exc:
         raise UsageError(f"--strategy: {exc}") from None
     result = simulate(vehicle, duty, controller, dt_s=args.dt, log_every=args.log_every)
+    return _report_run(args, vehicle, duty, result)
+
+
+def _report_run(args, vehicle, duty, result, extra=None):
+    controller = result.controller
     if args.out:
         out = Path(args.out)
         stem = f"{vehicle.name}_{duty.name}_{controller.name}"
@@ -141,12 +178,72 @@ def cmd_simulate(args):
         write_figures(result.series, out, stem)
     if args.json:
         from ems.reproduce import dumps
-        print(dumps(result.summary()))
+        summary = result.summary()
+        if extra:
+            summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
+        print(dumps(summary))
     else:
         print_summary(result)
         if args.out:
             print(f"  wrote {args.out}/{vehicle.name}_{duty.name}_{controller.name}.csv and figures")
     return 0 if result.completed else 1
+
+
+def _planned(vehicle, duty, **kw):
+    """The NLP plan and its replay; solver trouble and infeasible duties become a SolverError."""
+    from ems.nlp import NlpError
+    from ems.optimize import plan_and_replay
+    if not vehicle.battery.present:
+        raise UsageError(f"vehicle {vehicle.name!r} has no battery: there is no engine/battery split to optimise")
+    try:
+        return plan_and_replay(vehicle, duty, **kw)
+    except NlpError as exc:
+        raise SolverError(str(exc)) from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def cmd_optimize(args):
+    from ems.nlp import NlpOptions
+    from ems.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
+    from ems.reproduce import dumps
+    from ems.rules import make_controller
+    from sim.cases import load_vehicle
+    from sim.duty import load_duty
+    from sim.simulator import simulate
+
+    vehicle = load_vehicle(args.vehicle)
+    duty = load_duty(args.duty)
+    opts = NlpOptions(soc_end=args.soc_end, start_cost_kg=args.start_cost, min_on_s=args.min_on,
+                      min_off_s=args.min_off)
+    plan, replay, report = _planned(vehicle, duty, dt_s=args.dt, opts=opts)
+    report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg)
+    report.update({"vehicle": vehicle.name, "duty": duty.name, "method": args.method})
+    if args.out:
+        out = Path(args.out)
+        stem = f"{vehicle.name}_{duty.name}_{args.method}"
+        write_plan_csv(plan, out / f"{stem}_plan.csv")
+        rule = simulate(vehicle, duty, make_controller("battery-preferred", vehicle))
+        plot_plan_vs_rule(plan, replay, rule, out / f"{stem}_vs_battery-preferred.png")
+        from sim.plots import write_figures
+        write_figures(replay.series, out, f"{stem}_replay")
+    if args.json:
+        print(dumps({k: v for k, v in report.items()}))
+    else:
+        w = sys.stdout.write
+        w(f"{vehicle.name} on {duty.name}, fuel-optimal split ({args.method}, {plan.steps} intervals of {plan.dt_s:g} s)\n")
+        w(f"  optimal fuel        : {plan.fuel_kg:.3f} kg  (relaxation {plan.fuel_relaxed_kg:.3f} kg), "
+          f"{plan.starts} engine starts, on {report['engine_on_s'] / 60:.1f} min, end SOC {100 * plan.soc[-1]:.1f} %\n")
+        w(f"  IPOPT               : {plan.status}, {plan.iterations} iterations, {plan.solve_s:.1f} s "
+          f"(+ {plan.build_s:.1f} s to build)\n")
+        w(f"  replayed at 0.1 s   : {report['replay_fuel_kg']:.3f} kg ({report['replay_error_pct']:+.2f} % of the plan), "
+          f"SOC within {report['replay_soc_max_dev_pp']:.2f} pp of the plan, end SOC {100 * report['replay_soc_end']:.1f} %"
+          f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")
+        for name, r in report["rules"].items():
+            w(f"  against {name:<18s}: {r['fuel_kg']:.3f} kg, saving {r['saving_pct']:.1f} %\n")
+        if args.out:
+            w(f"  wrote {args.out}/ (plan CSV, figures)\n")
+    return 0 if report["replay_completed"] else 1
 
 
 def cmd_reproduce(args):
@@ -170,10 +267,13 @@ def cmd_reproduce(args):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        return {"simulate": cmd_simulate, "reproduce": cmd_reproduce}[args.command](args)
+        return {"simulate": cmd_simulate, "optimize": cmd_optimize, "reproduce": cmd_reproduce}[args.command](args)
     except (CaseError, UsageError) as exc:
         sys.stderr.write(f"ems: error: {exc}\n")
         return 2
+    except SolverError as exc:
+        sys.stderr.write(f"ems: solver: {exc}\n")
+        return 1
     except BrokenPipeError:  # output piped into `head`: stop quietly
         sys.stderr.close()
         return 0

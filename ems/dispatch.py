@@ -9,8 +9,10 @@ from ems.base import (
     KIND_BATTERY_PREFERRED,
     KIND_CONVENTIONAL,
     KIND_DIESEL_PREFERRED,
+    KIND_PLAN,
     KIND_SETPOINT,
 )
+from ems.plan_follower import plan_decide
 from ems.rules import (
     NO_CAP_W,
     battery_preferred_decide,
@@ -21,14 +23,20 @@ from ems.rules import (
 
 @numba.njit(cache=True)
 def decide(kind, p, cs, obs):
-    """(engine_on, generator DC power request [W], battery charge cap [W], run finished) for ``kind``."""
+    """(engine_on, generator DC power request [W], battery charge cap [W], traction DC power cap [W],
+    run finished) for controller ``kind``. Only a plan follower caps traction (to its reference run's)."""
     if kind == KIND_CONVENTIONAL:
-        return conventional_decide(p, cs, obs)
+        on, req, cap, fin = conventional_decide(p, cs, obs)
+        return on, req, cap, NO_CAP_W, fin
     if kind == KIND_DIESEL_PREFERRED:
-        return diesel_preferred_decide(p, cs, obs)
+        on, req, cap, fin = diesel_preferred_decide(p, cs, obs)
+        return on, req, cap, NO_CAP_W, fin
     if kind == KIND_BATTERY_PREFERRED:
-        return battery_preferred_decide(p, cs, obs)
+        on, req, cap, fin = battery_preferred_decide(p, cs, obs)
+        return on, req, cap, NO_CAP_W, fin
+    if kind == KIND_PLAN:
+        return plan_decide(p, cs, obs)
     if kind == KIND_SETPOINT:
         # cs = [engine_on, power request, finished], written by the Python side between segments
-        return cs[0] != 0.0, cs[1], NO_CAP_W, cs[2] != 0.0
-    return False, 0.0, NO_CAP_W, True
+        return cs[0] != 0.0, cs[1], NO_CAP_W, NO_CAP_W, cs[2] != 0.0
+    return False, 0.0, NO_CAP_W, NO_CAP_W, True

@@ -8,8 +8,8 @@ Order within a step of length dt:
    mechanical braking;
 2. traction chain forward: DC power the converter needs for that force at the step's mean speed;
 3. auxiliaries (loads of the previous step), battery limits at the present SOC;
-4. energy management (``ems.dispatch.decide``): engine on/off, the generator set's power request and a
-   cap on battery charging;
+4. energy management (``ems.dispatch.decide``): engine on/off, the generator set's power request, a
+   cap on battery charging and one on traction power (a plan follower keeps to its reference run's);
 5. engine controller and engine (eqs. 1-10), generator (eqs. 29-31) and rectifier: the DC power the
    generator set actually delivers;
 6. DC bus: if sources (generator + battery discharge limit) cannot feed the traction and aux, the
@@ -28,7 +28,7 @@ import math
 
 import numba
 
-from ems.base import (OBS_DT, OBS_DUTY_DONE, OBS_ENGINE_ON, OBS_MODE, OBS_OMEGA, OBS_P_CH_MAX,
+from ems.base import (OBS_DT, OBS_DUTY_DONE, OBS_ENGINE_ON, OBS_MODE, OBS_MOVE, OBS_OMEGA, OBS_P_CH_MAX,
                       OBS_P_DIS_MAX, OBS_P_GEN_MAX, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_T, OBS_V)
 from ems.dispatch import decide
 from sim import aux as aux_eq
@@ -168,7 +168,8 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     obs[OBS_OMEGA] = st[S_OMEGA]
     obs[OBS_V] = v0
     obs[OBS_P_GEN_MAX] = eng.rated_power_W
-    on, p_gen_req, p_ch_cap, finished = decide(kind, cp, cs, obs)
+    obs[OBS_MOVE] = m
+    on, p_gen_req, p_ch_cap, p_trac_cap, finished = decide(kind, cp, cs, obs)
     p_gen_req = max(p_gen_req, 0.0) if on else 0.0
     p_ch_max = min(p_ch_max, max(p_ch_cap, 0.0))
 
@@ -200,7 +201,7 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     mdot = eng_eq.fuel_rate_kgps(w_mean, t_eng, on_f, eng)
 
     # ---- 6. DC bus: backward path -------------------------------------------------------------------
-    p_trac_max = p_gen_dc + p_dis_max - p_aux_req
+    p_trac_max = min(p_gen_dc + p_dis_max - p_aux_req, p_trac_cap)
     p_trac_min = p_gen_dc - p_ch_max - brk.resistor_max_W - p_aux_req
     f_trac = f_dem
     if f_dem > 0.0 and p_trac_req > p_trac_max:
