@@ -21,40 +21,30 @@ class SolverError(RuntimeError):
     """An optimiser gave no usable answer (its status is in the message)."""
 
 
-def _positive(name):
+def _number(name, *, lower, strict, integer=False):
+    """argparse type: a finite number above ``lower`` (``strict``: not equal to it)."""
+    kind = "a whole number" if integer else "a number"
     def parse(text):
         try:
-            v = float(text)
+            v = int(text) if integer else float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (v > 0 and math.isfinite(v)):
-            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}") from None
+        if not (math.isfinite(v) and (v > lower if strict else v >= lower)):
+            raise argparse.ArgumentTypeError(f"{name} must be {'>' if strict else '>='} {lower:g}, got {text!r}")
         return v
     return parse
+
+
+def _positive(name):
+    return _number(name, lower=0, strict=True)
 
 
 def _nonnegative(name):
-    def parse(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (v >= 0 and math.isfinite(v)):
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
-        return v
-    return parse
+    return _number(name, lower=0, strict=False)
 
 
 def _count_named(name):
-    def parse(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {text!r}")
-        return v
-    return parse
+    return _number(name, lower=1, strict=False, integer=True)
 
 
 _count = _count_named("--log-every")

@@ -1,9 +1,11 @@
 """The bus demand of a duty, interval by interval, for the optimisers.
 
 The optimisers decide the split between engine and battery, not how the train is driven: the speed
-trajectory is the one the train control produces in a reference run of the simulator (by default with the
-``diesel-preferred`` rule, which has both sources available and so loses the least time; the same
-trajectory the rule runs drive). From that run, per interval of ``dt`` (default 1 s):
+trajectory is the one the train control produces in a reference run of the simulator, by default with the
+``battery-preferred`` rule: the plan is then compared with that rule on the very same trajectory, and the
+rule's own split is a feasible point of the plan's problem. (With the ``diesel-preferred`` run as the
+reference, whose engine runs throughout, the plan inherits accelerations that need the battery at high
+SOC at the peaks, which costs fuel that the battery-preferred trajectory does not ask for.) From that run, per interval of ``dt`` (default 1 s):
 
 * ``p_trac_W``: the mean DC power of the traction chain. Motoring: what the reference run's converters
   drew. Electric braking: what the motors could return (``P_trac_dc_req``, no recuperation below

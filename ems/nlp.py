@@ -51,6 +51,14 @@ Engine on/off (discrete), in three honest steps
    (``genset``) plus, per start, the fuel of the rotor's spin-up (``start_fuel_kg``, the one transient the
    interval model does not carry): the number the simulator's replay is checked against.
 
+Demand the sources cannot serve
+-------------------------------
+A slack ``e_k >= 0`` of traction power left unserved, priced at 10 kg of fuel per kWh (50 times its
+cost), keeps IPOPT's problem feasible where engine and battery together fall short (a low SOC before a
+heavy acceleration); a plan that still leaves more than 0.1 kWh unserved cannot drive the duty and is
+refused. Before any solve, a demand above the engine plus the battery's largest discharge at any SOC is
+refused at once, with the time it happens.
+
 IPOPT's status is checked at every solve; an infeasible problem (a terminal SOC no plan can reach, a
 demand above both sources) or a failure raises ``NlpError`` with the status.
 """
@@ -221,6 +229,17 @@ class SplitProblem:
         """Free the solver (and with it the compiled library and its generated source in the working folder)."""
         self.solver = None
 
+    def must_on(self, soc):
+        """Intervals the battery alone cannot serve at the SOC ``soc`` (N + 1 points), and the ramp before
+        each of them, so that the engine is running early enough to reach what they need."""
+        p_dis = np.asarray(self.f.battery.map(self.n)(soc[:-1], np.zeros(self.n))[3]).ravel()
+        need = self.demand.p_trac_W + self.demand.p_aux_base_W > 0.98 * p_dis
+        k_ramp = int(np.ceil(self.f.p_max_W / self.up_W))
+        out = need.copy()
+        for k in np.flatnonzero(need):
+            out[max(k - k_ramp, 0):k] = True
+        return out
+
     def check_sources_suffice(self):
         """Fail fast, before IPOPT, where the demand is beyond engine and battery together at any SOC."""
         soc = np.linspace(self.vehicle.battery.soc_min, self.vehicle.battery.soc_max, 91)
@@ -349,12 +368,7 @@ def _optimize(prob, vehicle, demand, opts):
     x_rel, st_rel = prob.solve("relaxed", prob.initial_guess())
     p_rel, _, _, _, soc_rel, fuel_rel, _ = prob.unpack(x_rel)
     p_best = best_charging_power_W(vehicle.engine, vehicle.generator)
-    p_dis = np.asarray(prob.f.battery.map(prob.n)(soc_rel[:-1], np.zeros(prob.n))[3]).ravel()
-    must_on = demand.p_trac_W + demand.p_aux_base_W > 0.98 * p_dis
-    # ... and the engine must be running early enough to ramp up to what they need
-    k_ramp = int(np.ceil(prob.f.p_max_W / prob.up_W))
-    for k in np.flatnonzero(must_on):
-        must_on[max(k - k_ramp, 0):k] = True
+    must_on = prob.must_on(soc_rel)
     stages = {"relaxed": st_rel}
     best = None
     scale = 1.0

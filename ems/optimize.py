@@ -63,6 +63,8 @@ def plot_plan_vs_rule(plan, replay, rule, path, rule_name="battery-preferred") -
     """SOC, generator power and cumulative fuel of the plan, its replay and a rule run, over time."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from sim.plots import save_figure
     fig = Figure(figsize=(11.0, 8.0), dpi=110)
     FigureCanvasAgg(fig)
     ax_soc, ax_p, ax_f = fig.subplots(3, 1, sharex=True)
@@ -83,9 +85,4 @@ def plot_plan_vs_rule(plan, replay, rule, path, rule_name="battery-preferred") -
     for ax in (ax_soc, ax_p, ax_f):
         ax.grid(True, alpha=0.4)
         ax.legend(fontsize=8, loc="best")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path)
-    fig.clear()
-    return path
+    return save_figure(fig, path)

@@ -103,13 +103,13 @@ def compare_with_paper(runs: list[dict], mean: dict, by: dict) -> list[dict]:
                      f"{fs_dp:.1f} kg of {dp['fuel_kg']:.1f} kg with the C15's estimated 2.0 l/h idle, and it "
                      f"recuperates {dp['recuperated_kWh']:.0f} kWh; the paper publishes neither the C15's idle "
                      f"consumption nor its aux loads, and these set the saving."))
-    per_duty = ", ".join(f"{r['duty']} {r['saving_pct']:.0f} %" for r in runs if r["variant"] == "diesel-preferred")
+    per_duty = _savings_per_duty(runs, "diesel-preferred")
     rows.append(_cmp("mean fuel saving, diesel-preferred [%]", mean["diesel-preferred"],
                      PAPER["mean_saving_pct"]["diesel-preferred"], AIM_PP,
                      f"Per duty: {per_duty}. The same reasons as for duty 5 hold on every duty: idle and aux fuel "
                      f"of the big engine is most of what the hybrid saves, and our estimates of both are lower "
                      f"for the C15 than the paper's model implies."))
-    bp_energy = ", ".join(f"{r['duty']} {r['saving_pct']:.0f} %" for r in runs if r["variant"] == "battery-preferred")
+    bp_energy = _savings_per_duty(runs, "battery-preferred")
     rows.append(_cmp("mean fuel saving, battery-preferred [%]", mean["battery-preferred"],
                      PAPER["mean_saving_pct"]["battery-preferred"], AIM_PP,
                      f"Per duty: {bp_energy}. Battery-preferred fuel is the recharge at the best point; on duty 5 "
@@ -117,6 +117,10 @@ def compare_with_paper(runs: list[dict], mean: dict, by: dict) -> list[dict]:
                      f"besides the traction, which the recharge must replace: our aux while the engine is off, "
                      f"not published in the paper, is the largest uncertain term."))
     return rows
+
+
+def _savings_per_duty(runs, variant):
+    return ", ".join(f"{r['duty']} {r['saving_pct']:.0f} %" for r in runs if r["variant"] == variant)
 
 
 def _cmp(what, ours, paper, aim, why):

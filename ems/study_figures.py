@@ -10,6 +10,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from sim.plots import save_figure
+
 COLOURS = {"conventional": "tab:gray", "diesel-preferred": "tab:orange", "battery-preferred": "tab:green"}
 
 
@@ -35,9 +37,4 @@ def grouped_bars(path, duties: list[str], values: dict[str, list[float]], *, yla
     ax.set_title(title)
     ax.grid(True, axis="y", alpha=0.4)
     ax.legend(fontsize=8, ncols=2)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path)
-    fig.clear()
-    return path
+    return save_figure(fig, path)

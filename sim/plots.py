@@ -46,7 +46,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.transforms import offset_copy
 
-__all__ = ["plot_duty", "plot_run", "write_figures", "decimate", "stops", "MAX_POINTS"]
+__all__ = ["plot_duty", "plot_run", "write_figures", "decimate", "stops", "save_figure", "MAX_POINTS"]
 
 MAX_POINTS = 20_000          # at most this many points per plotted line
 DPI = 110
@@ -195,7 +195,8 @@ def _new_figure(n_panels: int, size: tuple[float, float]):
     return fig, axes
 
 
-def _save(fig: Figure, path) -> Path:
+def save_figure(fig: Figure, path) -> Path:
+    """Lay out, write (creating the folder) and release ``fig``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -277,7 +278,7 @@ def plot_duty(series: Mapping[str, np.ndarray], path, *, title: str | None = Non
     if n:
         sup += f"  —  {s_km[-1]:.2f} km, {i0.size} stops"
     fig.suptitle(sup)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 # ------------------------------------------------------------------------------------------- run
@@ -405,7 +406,7 @@ def plot_run(series: Mapping[str, np.ndarray], path, *, fuel_density_kg_per_l: f
         if not has_batt:
             sup += "  (no battery)"
     fig.suptitle(sup)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 # ------------------------------------------------------------------------------------------ both
