@@ -73,7 +73,10 @@ def build_parser():
     o = sub.add_parser("optimize", help="fuel-optimal engine/battery split of a known duty, replayed in the simulator")
     o.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="vehicle case (TOML, with a battery)")
     o.add_argument("--duty", default="cases/duties/duty5.toml", help="duty case")
-    o.add_argument("--method", default="nlp", choices=["nlp"], help="nlp: CasADi + IPOPT (default)")
+    o.add_argument("--method", default="nlp", choices=["nlp", "dp", "bound"],
+                   help="nlp: CasADi + IPOPT (default); dp: dynamic programming; bound: certified lower bound (LP)")
+    o.add_argument("--soc-points", type=_count_named("--soc-points"), default=601, help="dp: SOC grid points")
+    o.add_argument("--levels", type=_count_named("--levels"), default=51, help="dp: engine power levels")
     o.add_argument("--dt", type=_positive("--dt"), default=1.0, help="decision interval [s] (default 1)")
     o.add_argument("--soc-end", type=_positive("--soc-end"), default=None, help="terminal SOC (default: the start)")
     o.add_argument("--min-on", type=_nonnegative("--min-on"), default=0.0, help="minimum engine on-time [s]")
@@ -194,6 +197,8 @@ def _planned(vehicle, duty, **kw):
 
 
 def cmd_optimize(args):
+    if args.method != "nlp":
+        return _cmd_dp_or_bound(args)
     from ems.nlp import NlpOptions
     from ems.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
     from ems.reproduce import dumps
@@ -234,6 +239,45 @@ def cmd_optimize(args):
         if args.out:
             w(f"  wrote {args.out}/ (plan CSV, figures)\n")
     return 0 if report["replay_completed"] else 1
+
+
+def _cmd_dp_or_bound(args):
+    from ems.bound import BoundError, lower_bound
+    from ems.demand import reference_demand
+    from ems.dp import DpError, DpOptions, solve
+    from ems.plan_follower import PlanFollower, replay_report
+    from ems.reproduce import dumps
+    from sim.cases import load_vehicle
+    from sim.duty import load_duty
+    from sim.simulator import simulate
+
+    vehicle = load_vehicle(args.vehicle)
+    duty = load_duty(args.duty)
+    if not vehicle.battery.present:
+        raise UsageError(f"vehicle {vehicle.name!r} has no battery: there is no engine/battery split to optimise")
+    try:
+        demand = reference_demand(vehicle, duty, args.dt)
+        if args.method == "bound":
+            b = lower_bound(vehicle, demand)
+            report = {"method": "bound", "lower_bound_kg": b.lower_bound_kg, "status": b.status, "solve_s": b.solve_s}
+            text = f"lower bound {b.lower_bound_kg:.3f} kg ({b.status}, {b.solve_s:.1f} s)"
+        else:
+            plan = solve(vehicle, demand, DpOptions(soc_points=args.soc_points, levels=args.levels,
+                                                     start_cost_kg=args.start_cost))
+            replay = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"))
+            rep = replay_report(plan, replay)
+            report = {"method": "dp", "fuel_kg": plan.fuel_kg, "fuel_soc_corrected_kg": plan.fuel_soc_corrected_kg,
+                      "soc_end": float(plan.soc[-1]), "engine_starts": plan.starts, "solve_s": plan.solve_s,
+                      "grid": plan.grid, "replay_fuel_kg": rep["replay_fuel_kg"],
+                      "replay_completed": rep["replay_completed"]}
+            text = (f"DP optimum {plan.fuel_kg:.3f} kg (at the start SOC {plan.fuel_soc_corrected_kg:.3f} kg), "
+                    f"{plan.starts} starts, end SOC {100 * plan.soc[-1]:.2f} %, grid {plan.grid}, {plan.solve_s:.1f} s; "
+                    f"replayed {rep['replay_fuel_kg']:.3f} kg")
+    except (DpError, BoundError) as exc:
+        raise SolverError(str(exc)) from None
+    report.update({"vehicle": vehicle.name, "duty": duty.name})
+    print(dumps(report) if args.json else f"{vehicle.name} on {duty.name}: {text}")
+    return 0
 
 
 def cmd_reproduce(args):

@@ -17,3 +17,21 @@ def loco744():
 def hybrid744():
     from sim.cases import load_vehicle
     return load_vehicle(CASES / "vehicles" / "hybrid744.toml")
+
+
+@pytest.fixture(scope="session")
+def plans(hybrid744):
+    """The NLP plan and its replay on every shipped duty, with both hybrid rules' runs (about 15 s a duty);
+    shared by the NLP and the DP/bound tests."""
+    from ems.optimize import plan_and_replay
+    from ems.rules import make_controller
+    from sim.duty import load_duty
+    from sim.simulator import simulate
+    out = {}
+    for path in DUTIES:
+        duty = load_duty(path)
+        plan, replay, report = plan_and_replay(hybrid744, duty)
+        rules = {s: simulate(hybrid744, duty, make_controller(s, hybrid744)).summary()
+                 for s in ("diesel-preferred", "battery-preferred")}
+        out[path.stem] = (plan, replay, report, rules)
+    return out

@@ -10,10 +10,7 @@ from ems.demand import Demand
 from ems.nlp import NlpError, NlpOptions, SplitProblem, start_fuel_kg
 from ems.optimize import plan_and_replay
 from ems.plan_follower import FUEL_TOL, SOC_TOL
-from ems.rules import make_controller
 from sim.duty import load_duty
-from sim.simulator import simulate
-from tests.conftest import DUTIES
 
 
 def test_equal_marginal_cost_gives_a_constant_engine_power(hybrid744):
@@ -73,19 +70,6 @@ def test_start_fuel_is_the_rotor_spin_up(hybrid744):
     """Hand: J = 8.45 kg m2 (C15 0.75 + PMSG 7.7), idle 600 rpm to about 1300 rpm at the best point:
     0.5 J (136^2 - 63^2) = 61 kJ at about 40 % engine efficiency and 42.7 MJ/kg: about 3.6 g."""
     assert start_fuel_kg(hybrid744) == pytest.approx(3.6e-3, rel=0.15)
-
-
-@pytest.fixture(scope="module")
-def plans(hybrid744):
-    """The NLP and its replay on every shipped duty (about 15 s each)."""
-    out = {}
-    for path in DUTIES:
-        duty = load_duty(path)
-        plan, replay, report = plan_and_replay(hybrid744, duty)
-        rules = {s: simulate(hybrid744, duty, make_controller(s, hybrid744)).summary()
-                 for s in ("diesel-preferred", "battery-preferred")}
-        out[path.stem] = (plan, replay, report, rules)
-    return out
 
 
 def test_integer_plan_beats_both_rules_on_every_duty(plans, hybrid744):

@@ -1,0 +1,41 @@
+"""DP and bound speed: duty 5 at 1 s with the default grid, median over repeated runs (goal: DP under 30 s,
+the bound in a few seconds). Last line: dp_s=<median> bound_s=<median> dp_kg=<fuel> bound_kg=<bound>.
+Usage: python benchmarks/dp_speed.py [--repeats N] [--duty FILE]
+"""
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ems.bound import lower_bound  # noqa: E402
+from ems.demand import reference_demand  # noqa: E402
+from ems.dp import solve  # noqa: E402
+from sim.cases import load_vehicle  # noqa: E402
+from sim.duty import load_duty  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--vehicle", default=str(ROOT / "cases/vehicles/hybrid744.toml"))
+    ap.add_argument("--duty", default=str(ROOT / "cases/duties/duty5.toml"))
+    args = ap.parse_args()
+    vehicle = load_vehicle(args.vehicle)
+    demand = reference_demand(vehicle, load_duty(args.duty), 1.0)
+    dp_s, b_s = [], []
+    for i in range(args.repeats):
+        plan = solve(vehicle, demand)
+        b = lower_bound(vehicle, demand)
+        dp_s.append(plan.solve_s)
+        b_s.append(b.solve_s)
+        print(f"run {i + 1}: DP {plan.solve_s:.1f} s ({plan.grid}, {plan.fuel_soc_corrected_kg:.3f} kg at the start SOC), "
+              f"bound {b.solve_s:.2f} s ({b.lower_bound_kg:.3f} kg)", flush=True)
+    print(f"dp_s={statistics.median(dp_s):.1f} bound_s={statistics.median(b_s):.2f} "
+          f"dp_kg={plan.fuel_soc_corrected_kg:.3f} bound_kg={b.lower_bound_kg:.3f}")
+
+
+if __name__ == "__main__":
+    main()

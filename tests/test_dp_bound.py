@@ -1,0 +1,102 @@
+"""The global reference (DP) and the certified lower bound against each other, the NLP and the rules."""
+import itertools
+
+import numpy as np
+import pytest
+
+from ems.bound import lower_bound
+from ems.demand import Demand
+from ems.dp import DpOptions, solve
+
+DP_GRID_TOL = 0.002  # the DP's grid error: 601 -> 1201 SOC points moves its fuel by 0.1 % (ems.dp)
+
+
+def test_bound_below_dp_below_nlp_below_rules_on_every_duty(plans, hybrid744):
+    """On the reference trajectory of every duty, at the start SOC: bound <= DP <= NLP <= each rule, the
+    DP within its grid error."""
+    for name, (plan, _, _, rules) in plans.items():
+        demand = plan.demand
+        b = lower_bound(hybrid744, demand).lower_bound_kg
+        d = solve(hybrid744, demand).fuel_soc_corrected_kg
+        assert b <= d * (1 + DP_GRID_TOL), (name, b, d)
+        assert d <= plan.fuel_kg * (1 + DP_GRID_TOL), (name, d, plan.fuel_kg)
+        for rule, s in rules.items():
+            assert plan.fuel_kg <= s["fuel_kg"] * (1 + DP_GRID_TOL), (name, rule)
+
+
+def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
+    """Six one-minute intervals, the engine off or at 100, 200 or 300 kW, a loss-free battery with a flat
+    open-circuit voltage and no engine-cooling aux: every transition moves the SOC by a whole number of
+    100 kW-minutes, and the capacity is chosen so that this is exactly one grid step (0.009). Then the DP's
+    linear interpolation is exact, and its optimum equals the cheapest of all 4^6 control sequences that end
+    within one step of the start (to float rounding)."""
+    from ems import dp as dp_mod
+    from sim import battery as bat_eq
+    from sim import xp_numpy
+    from sim.backend import on
+    step_j = 100e3 * 60.0
+    bat = hybrid744.battery._replace(cell_resistance_ohm=1e-15, ocv_cell_V=np.full(9, 2.3),
+                                     capacity_Wh=step_j / 0.009 / 3600.0, soc_initial=0.1 + 0.009 * 94)
+    veh = hybrid744._replace(battery=bat, aux=hybrid744.aux._replace(eng_fan_min_W=0.0, eng_fan_max_W=0.0))
+    n, dt = 6, 60.0
+    d = np.array([300e3, -200e3, 0.0, 400e3, 100e3, 0.0])
+    demand = Demand(dt_s=dt, t_s=np.arange(n) * dt, p_trac_W=d, p_aux_base_W=np.zeros(n),
+                    p_trac_max_W=np.maximum(d, 0), v_mps=np.ones(n), duration_s=n * dt, reference={})
+    opts = DpOptions(soc_points=101, levels_W=(100e3, 200e3, 300e3), start_cost_kg=0.0)
+    plan = solve(veh, demand, opts)
+    p_c, fuel_c, fan_c = dp_mod._controls(veh, 0, opts.levels_W)
+    current, soc_after = on(bat_eq.current_A, xp_numpy), on(bat_eq.soc_after, xp_numpy)
+    limits = on(bat_eq.power_limits_W, xp_numpy)
+    best = np.inf
+    for seq in itertools.product(range(len(p_c)), repeat=n):
+        soc, fuel, ok = bat.soc_initial, 0.0, True
+        for k, c in enumerate(seq):
+            pdis, pch = limits(soc, dt, bat)
+            pb = max(d[k] + fan_c[c] - p_c[c], -pch)
+            if pb > pdis + 1e-6:
+                ok = False
+                break
+            soc = float(soc_after(soc, current(pb, soc, bat), dt, bat))
+            fuel += fuel_c[c] * dt
+        if ok and abs(soc - bat.soc_initial) <= 0.009 * (1 + 1e-6):
+            best = min(best, fuel)
+    assert np.isfinite(best)
+    assert plan.fuel_kg == pytest.approx(best, rel=1e-9)
+
+
+def test_dp_grid_refinement_moves_the_fuel_little(plans, hybrid744):
+    """Duty 5: doubling the SOC points and the power levels changes the DP's fuel (at the start SOC) by less
+    than 0.2 %."""
+    demand = plans["duty5"][0].demand
+    a = solve(hybrid744, demand).fuel_soc_corrected_kg
+    b = solve(hybrid744, demand, DpOptions(soc_points=1201, levels=101)).fuel_soc_corrected_kg
+    assert abs(b / a - 1) < 0.002, (a, b)
+
+
+def test_a_coarser_bound_is_lower(plans, hybrid744):
+    """Merging intervals keeps the relaxation a bound and weakens it (ems.bound): block 10 <= block 5 <= 1."""
+    demand = plans["duty5"][0].demand
+    b10, b5 = (lower_bound(hybrid744, demand, block=m).lower_bound_kg for m in (10, 5))
+    assert b10 <= b5 * (1 + 1e-9)
+
+
+def test_cli_dp_and_bound_json(tmp_path, capsys):
+    """``ems optimize --method dp|bound --json`` keys; the DP's plan is replayed in the simulator."""
+    import json
+
+    from ems.cli import main
+    from tests.conftest import CASES
+    from tests.test_nlp import SHORT
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    vehicle = str(CASES / "vehicles" / "hybrid744.toml")
+    assert main(["optimize", "--method", "dp", "--vehicle", vehicle, "--duty", str(path), "--json"]) == 0
+    dp = json.loads(capsys.readouterr().out)
+    for key in ("fuel_kg", "replay_fuel_kg", "solve_s", "grid"):
+        assert key in dp
+    assert dp["replay_completed"]
+    assert main(["optimize", "--method", "bound", "--vehicle", vehicle, "--duty", str(path), "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    for key in ("lower_bound_kg", "status", "solve_s"):
+        assert key in b
+    assert b["lower_bound_kg"] <= dp["fuel_soc_corrected_kg"] * 1.002
