@@ -2,7 +2,7 @@
 
 Why not qpsolvers: with quadratic losses replaced by tangent cuts the relaxation is a linear programme, and
 qpsolvers hands HiGHS a (zero) Hessian, which sends it to its QP solver: 80 s on duty 5 against 2-3 s for
-the LP interior-point/simplex path that ``linprog(method="highs-ds")`` takes (same HiGHS library).
+the LP interior-point/simplex path that ``linprog(method="highs")`` takes (same HiGHS library).
 
 Same demand as ``ems.nlp`` and ``ems.dp`` (``ems.demand``: the reference trajectory, interval by interval).
 Variables per interval: generator set DC power ``P``, fuel rate ``f``, battery terminal power ``b``, battery
@@ -163,7 +163,7 @@ def lower_bound(vehicle, demand: Demand, *, soc_end_window: float = 0.0, tangent
     ub[iE[-1]] = e0 + soc_end_window * cap_j / s
     q = np.zeros(nv)
     q[iF] = dt / 1e3                                  # fuel in kg
-    res = linprog(q, A_ub=G, b_ub=h, A_eq=A, b_eq=beq, bounds=np.column_stack([lb, ub]), method="highs-ds")
+    res = linprog(q, A_ub=G, b_ub=h, A_eq=A, b_eq=beq, bounds=np.column_stack([lb, ub]), method="highs")
     if res.status != 0:
         raise BoundError(HIGHS_STATUS.get(res.status, str(res.status)),
                          "the relaxation has no solution: no split can meet this duty's demand and terminal SOC "
