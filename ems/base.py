@@ -5,10 +5,11 @@ set should deliver; the battery (directly on the bus) takes the rest, within its
 braking resistor what nobody can take. For speed the decision runs inside the compiled simulator:
 a controller is described to it by ``kind`` (which compiled decision function, see
 ``ems.dispatch``), a float parameter vector and a float state vector that the function may update.
-A controller that must run Python (an MPC solving a QP) will use the set-point kind: its state holds
-the engine on/off and power request, which the Python side rewrites between segments of compiled steps
-(``sim.simulator.run_segment`` already runs in segments; the call-back hook arrives with the plan
-follower and the MPC). The plant equations such a controller needs come from ``sim.backend.on``.
+A controller that must run Python (an MPC solving a QP) uses the set-point kind: it has
+``control_dt_s`` and ``update(state, cs)``, which the simulator calls every ``control_dt_s`` between
+segments of compiled steps; ``update`` reads the simulator's state vector (``sim.state``) and writes
+``cs = [engine on (1/0), generator DC power request [W], finished (1/0)]``, which the compiled step uses
+until the next call. The plant equations such a controller needs come from ``sim.backend.on``.
 
 Observation vector passed to the decision function each step (indices ``OBS_*``).
 """

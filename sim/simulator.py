@@ -1,7 +1,9 @@
 """simulate(vehicle, duty, controller, dt_s=0.1) -> Result.
 
 The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer; the
-Python side only grows the buffer and, for controllers that run Python, calls them between segments.
+Python side only grows the buffer and, for a set-point controller (``ems.base.KIND_SETPOINT``: an MPC
+solving a QP, say), calls its ``update(state, cs)`` every ``control_dt_s`` between segments; ``update``
+reads the state vector (``sim.state``) and writes ``cs = [engine on, DC power request, finished]``.
 Memory therefore grows with the logged steps only (``log_every`` logs every N-th step).
 """
 from __future__ import annotations
@@ -18,7 +20,7 @@ from sim.plant import plant_step
 from sim.results import Result
 from sim.state import (N_ENERGY, N_STATE, RUNNING, S_AIR_BAR, S_DWELL, S_ENGINE_ON, S_MOVE, S_OMEGA,
                        S_SOC, S_STATUS, S_T, S_U_DC, TIME_LIMIT)
-from ems.base import N_OBS
+from ems.base import KIND_SETPOINT, N_OBS
 
 jit = numba.njit(cache=True)
 
@@ -88,18 +90,29 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
     cp = np.array(controller.parameters(), dtype=np.float64)
     arrivals = -np.ones(max(len(d.move_s_end_m), 1))
     expected_rows = int((ideal_end * 1.3 + 1800.0) / dt_s / log_every) + 16
-    chunks = []
     v = vehicle
+    # a set-point controller runs Python between segments of control_dt_s; others run in one segment
+    python_side = controller.kind == KIND_SETPOINT
+    per_segment = max(1, int(round(controller.control_dt_s / dt_s))) if python_side else 2**62
+    chunks = []
+    log = np.empty((expected_rows, N_CHANNELS))
+    used = 0
     steps = 0
     while True:
-        log = np.empty((expected_rows if not chunks else max(expected_rows // 4, 1024), N_CHANNELS))
-        k, n = run_segment(st, acc, cs, log, log_every, 2**62, t_limit_s, arrivals, v.loco, v.engine, v.generator,
-                           v.motor, v.battery, v.aux, v.brakes, v.wagons.resistance_N_per_kN,
+        if used >= log.shape[0]:
+            chunks.append(log)
+            log = np.empty((max(expected_rows // 4, 1024), N_CHANNELS))
+            used = 0
+        if python_side:
+            controller.update(st, cs)  # writes cs = [engine on, DC power request, finished]
+        k, n = run_segment(st, acc, cs, log[used:], log_every, per_segment, t_limit_s, arrivals, v.loco, v.engine,
+                           v.generator, v.motor, v.battery, v.aux, v.brakes, v.wagons.resistance_N_per_kN,
                            v.wagons.rotating_mass_coeff, d, controller.kind, cp, v.dc_nominal_V, dt_s)
         steps += k
-        chunks.append(log[:n])
+        used += n
         if st[S_STATUS] != RUNNING:
             break
+    chunks.append(log[:used])
     data = np.concatenate(chunks) if len(chunks) > 1 else chunks[0]
     return Result(vehicle=vehicle, duty=duty, controller=controller, dt_s=dt_s, log_every=log_every,
                   data=data, state=st, energy=acc, arrivals=arrivals, ideal_arrivals=ideal, steps=steps,

@@ -162,3 +162,47 @@ dwell_s = 5
     assert s["x_m"][-1] == pytest.approx(0.0, abs=1e-6)
     pot = r.energy_balance()["terms_kWh"]["potential"] * 3.6e6
     assert abs(pot) < 1e-9 * 74e3 * 9.81 * 5.0
+
+
+class _ConstantSetPoint:
+    """A Python set-point controller: engine on at a fixed request; done when the duty is."""
+    name, kind, control_dt_s = "setpoint", 1, 1.0
+
+    def __init__(self, p_W):
+        self.p_W, self.calls = p_W, 0
+
+    def parameters(self):
+        return np.zeros(0)
+
+    def initial_state(self):
+        return np.zeros(3)
+
+    def engine_on_at_start(self):
+        return True
+
+    def update(self, state, cs):
+        from sim.state import S_DUTY_DONE
+        self.calls += 1
+        cs[0], cs[1], cs[2] = 1.0, self.p_W, state[S_DUTY_DONE]
+
+
+def test_set_point_controller_runs_python_every_control_step(hybrid744, duty5):
+    """The Python hook: called once per control step of 1 s, and the run equals the compiled plan follower
+    with the same constant plan (no SOC correction to speak of: tau = 1e30 s; no traction cap) to rounding."""
+    from ems.plan_follower import PlanFollower
+    c = _ConstantSetPoint(60e3)
+    a = simulate(hybrid744, duty5, c)
+    n = int(a.summary()["duration_s"]) + 2
+    plan = PlanFollower(1.0, np.ones(n), np.full(n, 60e3), np.full(n + 1, 0.5), hybrid744.battery.capacity_Wh, 1e9,
+                        np.full(n, 1e30), np.zeros(0), np.zeros(0), soc_tau_s=1e30)
+    b = simulate(hybrid744, duty5, plan)
+    assert c.calls == pytest.approx(a.steps / 10, abs=2)
+    assert a.summary()["completed"] and b.summary()["completed"]
+    # identical step by step up to the end of the duty; the set-point controller sees the end only at its
+    # next control step, so its run may last up to 1 s longer
+    end = b.summary()["duration_s"]
+    ka, kb = (int(np.argmin(np.abs(r.series["t_s"] - end))) for r in (a, b))
+    for ch in ("fuel_kg", "soc", "v_mps", "P_gen_dc_W"):
+        assert a.series[ch][ka] == pytest.approx(b.series[ch][kb], rel=1e-9, abs=1e-9), ch
+    assert 0.0 <= a.summary()["after_duty_s"] <= 1.0 + 1e-9
+    assert len(a.data) == a.steps and a.summary()["energy_balance_rel"] < 1e-9
