@@ -85,7 +85,9 @@ def demand_from_run(result, dt_s: float = 1.0) -> Demand:
     on_prev = np.concatenate([[float(result.controller.engine_on_at_start())], take("engine_on")[:-1]])
     p_eng_prev = np.concatenate([[0.0], take("P_eng_W")[:-1]])
     aux_base = take("P_aux_req_W") - engine_aux_W(result.vehicle, on_prev, p_eng_prev)
-    mean = lambda x: x.reshape(n, sub).mean(axis=1)  # noqa: E731
+
+    def mean(x):
+        return x.reshape(n, sub).mean(axis=1)
     dep, arr = movement_times(result)
     peak = np.maximum(act, 0.0).reshape(n, sub).max(axis=1)
     return Demand(dt_s=dt_s, t_s=np.arange(n) * dt_s, p_trac_W=mean(p_trac), p_aux_base_W=mean(aux_base),

@@ -345,7 +345,7 @@ def bridge_short_gaps(on, dt_s, start_cost_kg, idle_fuel_kgps):
     k_max = int(start_cost_kg / max(idle_fuel_kgps * dt_s, 1e-12))
     idx = np.flatnonzero(np.diff(on) != 0) + 1
     edges = np.concatenate([[0], idx, [len(on)]])
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         if on[a] == 0 and a > 0 and b < len(on) and b - a <= k_max:
             on[a:b] = 1.0
     return on

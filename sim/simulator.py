@@ -14,13 +14,26 @@ import time
 import numba
 import numpy as np
 
+from ems.base import KIND_SETPOINT, N_OBS
 from sim.channels import N_CHANNELS
 from sim.driver import ideal_arrivals
 from sim.plant import plant_step
 from sim.results import Result
-from sim.state import (N_ENERGY, N_STATE, RUNNING, S_AIR_BAR, S_DWELL, S_ENGINE_ON, S_MOVE, S_OMEGA,
-                       S_SOC, S_STATUS, S_T, S_U_DC, TIME_LIMIT)
-from ems.base import KIND_SETPOINT, N_OBS
+from sim.state import (
+    N_ENERGY,
+    N_STATE,
+    RUNNING,
+    S_AIR_BAR,
+    S_DWELL,
+    S_ENGINE_ON,
+    S_MOVE,
+    S_OMEGA,
+    S_SOC,
+    S_STATUS,
+    S_T,
+    S_U_DC,
+    TIME_LIMIT,
+)
 
 jit = numba.njit(cache=True)
 
