@@ -29,6 +29,8 @@ KIND_DIESEL_PREFERRED = 2
 KIND_BATTERY_PREFERRED = 3
 KIND_PLAN = 4
 
+NO_CAP_W = 1e30  # a charge or traction cap that leaves the plant's own limits alone
+
 
 class Controller(Protocol):
     """What ``sim.simulator.simulate`` needs from a controller."""

@@ -28,18 +28,23 @@ class ChargingPoints(NamedTuple):
     feasible: np.ndarray          # the torque is within the full-load curve
 
 
-def charging_points(engine, generator, n: int = 400) -> ChargingPoints:
-    """Steady operating points of the generator set for DC powers from 0 to its maximum."""
+def steady_points(engine, generator, p_dc_W) -> ChargingPoints:
+    """Steady operating points of the generator set at the DC powers ``p_dc_W`` (array)."""
     rect_ac = on(gen_eq.rectifier_ac_power_W, xp_numpy)
     speed = on(ctl_eq.optimal_speed_radps, xp_numpy)
     torque_for = on(gen_eq.torque_for_power_Nm, xp_numpy)
     fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
     maxtrq = on(eng_eq.max_torque_Nm, xp_numpy)
-    p_dc = np.linspace(0.0, max_dc_power_W(engine, generator), n)
+    p_dc = np.asarray(p_dc_W, dtype=float)
     p_ac = rect_ac(p_dc, generator)
     w = np.clip(speed(p_ac, engine), engine.idle_speed_radps, engine.max_speed_radps)
     m = torque_for(w, p_ac, generator)
     return ChargingPoints(p_dc, fuel(w, m, 1.0, engine), w, m, m <= maxtrq(w, engine) + 1e-9)
+
+
+def charging_points(engine, generator, n: int = 400) -> ChargingPoints:
+    """Steady operating points of the generator set for ``n`` DC powers from 0 to its maximum."""
+    return steady_points(engine, generator, np.linspace(0.0, max_dc_power_W(engine, generator), n))
 
 
 def max_dc_power_W(engine, generator) -> float:

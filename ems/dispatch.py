@@ -11,10 +11,10 @@ from ems.base import (
     KIND_DIESEL_PREFERRED,
     KIND_PLAN,
     KIND_SETPOINT,
+    NO_CAP_W,
 )
 from ems.plan_follower import plan_decide
 from ems.rules import (
-    NO_CAP_W,
     battery_preferred_decide,
     conventional_decide,
     diesel_preferred_decide,

@@ -6,12 +6,13 @@ backend, ``sim.backend.on``):
 
 * state: SOC on a grid (default 601 points over the battery's window: with 1-s steps the SOC moves far
   less than a grid step, and on 301 points the interpolated cost-to-go is 0.6 % off; 601 to 1201 points
-  change the fuel by 0.1 %) and the engine's state in the
-  previous interval (off / on), so that a start can be charged;
+  change the fuel by 0.1 %) and the engine's state in the previous interval (off / on), so that a start
+  can be charged;
 * control per interval: engine off, or on at one of ``levels`` DC powers from idle (0) to the maximum
-  (default 51) and at the best point (``ems.best_point``, so that the grid does not miss it), with the generator set's steady fuel rate at that power (``ems.best_point.charging_points``:
-  operating line, inverted generator map, fuel map with its Willans no-load line) and the engine-cooling
-  aux (``sim.aux.aux_power_W``);
+  (default 51) and at the best point (``ems.best_point``, so that the grid does not miss it), with the
+  generator set's steady fuel rate at that power (``ems.best_point.steady_points``: operating line,
+  inverted generator map, fuel map with its Willans no-load line) and the engine-cooling aux
+  (``sim.aux.aux_power_W``);
 * transition: ``P_batt = P_trac + P_aux - P``; braking power beyond the battery's charge limit goes to the
   resistor or the mechanical brakes; a discharge beyond ``power_limits_W`` is infeasible;
   ``soc' = soc_after(soc, current_A(P_batt, soc), dt)`` (eqs. 11-12);
@@ -35,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ems.best_point import charging_points
 from ems.demand import Demand, engine_aux_W
 from sim import battery as bat_eq
 from sim import xp_numpy
@@ -83,43 +83,34 @@ class DpPlan:
 
 
 def _controls(vehicle, levels, levels_W=None):
-    """DC power, fuel rate and engine-cooling aux of each control: index 0 is 'off', then the on-levels."""
-    from ems.best_point import best_charging_power_W
+    """DC power, fuel rate and engine-cooling aux of each control: index 0 is 'off', then the on-levels
+    (``levels_W``, or ``levels`` powers from idle to the maximum and the best point, so that the grid does
+    not miss the most efficient power)."""
+    from ems.best_point import best_charging_power_W, max_dc_power_W, steady_points
+    eng, gen = vehicle.engine, vehicle.generator
     if levels_W is not None:
-        fine = charging_points(vehicle.engine, vehicle.generator, n=4001)
         p = np.asarray(levels_W, dtype=float)
-        if np.any(p < 0) or np.any(p > fine.p_dc_W[-1]):
-            raise DpError("grid", f"levels_W must lie in [0, {fine.p_dc_W[-1]:.0f}] W")
-        p_mech = np.interp(p, fine.p_dc_W, fine.speed_radps * fine.torque_Nm)
-        return (np.concatenate([[0.0], p]), np.concatenate([[0.0], np.interp(p, fine.p_dc_W, fine.fuel_kgps)]),
-                np.concatenate([[0.0], engine_aux_W(vehicle, 1.0, p_mech)]))
-    pts = charging_points(vehicle.engine, vehicle.generator, n=levels)
-    # the best point is one of the levels, so that the grid does not miss the most efficient power
-    p_best = best_charging_power_W(vehicle.engine, vehicle.generator)
-    fine = charging_points(vehicle.engine, vehicle.generator, n=4001)
-    k = int(np.argmin(np.abs(fine.p_dc_W - p_best)))
-    order = np.argsort(np.concatenate([pts.p_dc_W, [fine.p_dc_W[k]]]))
-    pts = type(pts)(*(np.concatenate([a, [b[k]]])[order] for a, b in zip(pts, fine, strict=True)))
+        if np.any(p < 0) or np.any(p > max_dc_power_W(eng, gen)):
+            raise DpError("grid", f"levels_W must lie in [0, {max_dc_power_W(eng, gen):.0f}] W")
+    else:
+        p = np.sort(np.append(np.linspace(0.0, max_dc_power_W(eng, gen), levels), best_charging_power_W(eng, gen)))
+    pts = steady_points(eng, gen, p)
     if not np.all(pts.feasible):
         raise DpError("grid", "an on-level lies beyond the engine's maximum torque")
-    p = np.concatenate([[0.0], pts.p_dc_W])
-    fuel = np.concatenate([[0.0], pts.fuel_kgps])
-    p_mech = pts.speed_radps * pts.torque_Nm
-    fan = np.concatenate([[0.0], engine_aux_W(vehicle, 1.0, p_mech)])
-    return p, fuel, fan
+    fan = engine_aux_W(vehicle, 1.0, pts.speed_radps * pts.torque_Nm)
+    return np.concatenate([[0.0], p]), np.concatenate([[0.0], pts.fuel_kgps]), np.concatenate([[0.0], fan])
 
 
 def soc_correction_kg(vehicle, d_soc: float) -> float:
     """Fuel to put ``d_soc`` of the capacity back into the battery at the best point (its fuel per DC kWh,
     over the battery's charging efficiency at that power)."""
-    from ems.best_point import best_charging_power_W, charging_points
+    from ems.best_point import best_charging_power_W, steady_points
     eng, gen, bat = vehicle.engine, vehicle.generator, vehicle.battery
     p = best_charging_power_W(eng, gen)
-    pts = charging_points(eng, gen, n=4001)
-    k = int(np.argmin(np.abs(pts.p_dc_W - p)))
+    fuel_rate = steady_points(eng, gen, [p]).fuel_kgps[0]
     current = on(bat_eq.current_A, xp_numpy)(-p, bat.soc_initial, bat)
     internal = -on(bat_eq.open_circuit_V, xp_numpy)(bat.soc_initial, bat) * current  # stored power [W]
-    return float(d_soc * bat.capacity_Wh * 3600.0 * pts.fuel_kgps[k] / internal)
+    return float(d_soc * bat.capacity_Wh * 3600.0 * fuel_rate / internal)
 
 
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:

@@ -328,11 +328,10 @@ def start_fuel_kg(vehicle) -> float:
     """Fuel of one start's transient, which the interval model does not carry: the engine and generator
     rotor's kinetic energy from idle to the best point's speed (eq. 1 integrated), supplied at the
     engine's efficiency at that point. About 4 g for the C15."""
-    from ems.best_point import charging_points
+    from ems.best_point import steady_points
     eng, gen = vehicle.engine, vehicle.generator
-    pts = charging_points(eng, gen)
-    k = int(np.argmin(np.abs(pts.p_dc_W - best_charging_power_W(eng, gen))))
-    w, m, mdot = pts.speed_radps[k], pts.torque_Nm[k], pts.fuel_kgps[k]
+    pt = steady_points(eng, gen, [best_charging_power_W(eng, gen)])
+    w, m, mdot = pt.speed_radps[0], pt.torque_Nm[0], pt.fuel_kgps[0]
     efficiency = w * m / (mdot * eng.fuel_lhv_Jpkg)
     return 0.5 * eng.inertia_kgm2 * (w * w - eng.idle_speed_radps ** 2) / (efficiency * eng.fuel_lhv_Jpkg)
 

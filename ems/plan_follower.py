@@ -24,7 +24,15 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ems.base import KIND_PLAN, OBS_DUTY_DONE, OBS_MODE, OBS_MOVE, OBS_SOC, OBS_T
+from ems.base import (
+    KIND_PLAN,
+    NO_CAP_W,
+    OBS_DUTY_DONE,
+    OBS_MODE,
+    OBS_MOVE,
+    OBS_SOC,
+    OBS_T,
+)
 
 FUEL_TOL = 0.01      # replay fuel within 1 % of the plan's
 SOC_TOL = 0.01       # and SOC within 1 percentage point of the plan's at every interval boundary
@@ -50,7 +58,7 @@ class PlanFollower:
         d = plan.demand
         return cls(plan.dt_s, np.asarray(plan.on, dtype=float), np.asarray(plan.p_gen_W, dtype=float),
                    np.asarray(plan.soc, dtype=float), vehicle.battery.capacity_Wh, plan.p_max_W,
-                   np.asarray(d.p_trac_max_W if d is not None else np.full(len(plan.on), 1e30), dtype=float),
+                   np.asarray(d.p_trac_max_W if d is not None else np.full(len(plan.on), NO_CAP_W), dtype=float),
                    np.asarray(d.departures_s if d is not None and d.departures_s is not None else [], dtype=float),
                    np.asarray(d.arrivals_s if d is not None and d.arrivals_s is not None else [], dtype=float),
                    name=name, **options)
@@ -93,11 +101,11 @@ def plan_decide(p, cs, obs):
     on = p[6 + k] > 0.5
     trac_cap = p[6 + 3 * n + 1 + 2 * n_mv + k]
     if not on:
-        return False, 0.0, 1e30, trac_cap, obs[OBS_DUTY_DONE] != 0.0
+        return False, 0.0, NO_CAP_W, trac_cap, obs[OBS_DUTY_DONE] != 0.0
     w = min(max(x - k, 0.0), 1.0)
     soc_ref = (1.0 - w) * p[6 + 2 * n + k] + w * p[6 + 2 * n + k + 1]
     req = p[6 + n + k] + (soc_ref - obs[OBS_SOC]) * cap_wh * 3600.0 / tau
-    return True, min(max(req, 0.0), p_max), 1e30, trac_cap, obs[OBS_DUTY_DONE] != 0.0
+    return True, min(max(req, 0.0), p_max), NO_CAP_W, trac_cap, obs[OBS_DUTY_DONE] != 0.0
 
 
 def replay_report(plan, result) -> dict:

@@ -40,6 +40,7 @@ from ems.base import (
     KIND_BATTERY_PREFERRED,
     KIND_CONVENTIONAL,
     KIND_DIESEL_PREFERRED,
+    NO_CAP_W,
     OBS_DT,
     OBS_DUTY_DONE,
     OBS_ENGINE_ON,
@@ -52,7 +53,6 @@ from ems.base import (
 from sim.driver import STANDING
 
 jit = numba.njit(cache=True)
-NO_CAP_W = 1e30  # charge cap of a strategy that leaves the battery's own limits alone
 
 
 @dataclass(frozen=True)

@@ -74,7 +74,7 @@ def test_dp_grid_refinement_moves_the_fuel_little(plans, hybrid744):
 
 
 def test_a_coarser_bound_is_lower(plans, hybrid744):
-    """Merging intervals keeps the relaxation a bound and weakens it (ems.bound): block 10 <= block 5 <= 1."""
+    """Merging intervals keeps the relaxation a bound and weakens it (ems.bound): block 10 <= block 5."""
     demand = plans["duty5"][0].demand
     b10, b5 = (lower_bound(hybrid744, demand, block=m).lower_bound_kg for m in (10, 5))
     assert b10 <= b5 * (1 + 1e-9)

@@ -74,15 +74,14 @@ def test_start_fuel_is_the_rotor_spin_up(hybrid744):
 
 def test_integer_plan_beats_both_rules_on_every_duty(plans, hybrid744):
     """At the same end SOC (the rules end at 95 % to within their charge cap; their fuel is corrected by the
-    SOC difference at the best point's fuel per kWh), the integer-feasible plan burns no more than either
-    rule; and the relaxation no more than the integer plan."""
-    sfc = 0.215 / 3.6e6  # kg per J at the best point, ems.best_point (210 g/kWh DC) over the battery
-    cap = hybrid744.battery.capacity_Wh * 3600.0
+    SOC difference, recharged at the best point: ``ems.dp.soc_correction_kg``), the integer-feasible plan
+    burns no more than either rule; and the relaxation no more than the integer plan."""
+    from ems.dp import soc_correction_kg
     for name, (plan, _, report, rules) in plans.items():
         assert report["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), name
         assert plan.soc[-1] == pytest.approx(hybrid744.battery.soc_initial, abs=1e-6)
         for rule, s in rules.items():
-            corrected = s["fuel_kg"] + (plan.soc[-1] - s["soc_end"]) * cap * sfc
+            corrected = s["fuel_kg"] + soc_correction_kg(hybrid744, plan.soc[-1] - s["soc_end"])
             assert plan.fuel_kg <= corrected, (name, rule, plan.fuel_kg, corrected)
         assert plan.fuel_relaxed_kg <= plan.fuel_kg, name
 
