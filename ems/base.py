@@ -7,9 +7,14 @@ a controller is described to it by ``kind`` (which compiled decision function, s
 ``ems.dispatch``), a float parameter vector and a float state vector that the function may update.
 A controller that must run Python (an MPC solving a QP) uses the set-point kind: it has
 ``control_dt_s`` and ``update(state, cs)``, which the simulator calls every ``control_dt_s`` between
-segments of compiled steps; ``update`` reads the simulator's state vector (``sim.state``) and writes
-``cs = [engine on (1/0), generator DC power request [W], finished (1/0)]``, which the compiled step uses
-until the next call. The plant equations such a controller needs come from ``sim.backend.on``.
+segments of compiled steps; ``update`` reads the simulator's state vector (``sim.state``) and writes the
+set-point vector ``cs`` (indices ``SP_*``), which the compiled step uses until the next call:
+engine on (1/0), generator DC power request [W], finished (1/0), and optionally an SOC above which the
+battery takes no more charge (0: none; the request is then trimmed to the loads plus what the battery
+may take, as the rules' charging does) and a fallback flag: while it is set, the compiled
+battery-preferred rule (``ems.rules``) decides instead, with the controller's ``parameters()`` as its
+parameters and ``cs[SP_RULE_STATE:]`` as its state. The plant equations such a controller needs come
+from ``sim.backend.on``.
 
 Observation vector passed to the decision function each step (indices ``OBS_*``).
 """
@@ -28,6 +33,9 @@ KIND_SETPOINT = 1
 KIND_DIESEL_PREFERRED = 2
 KIND_BATTERY_PREFERRED = 3
 KIND_PLAN = 4
+
+SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_RULE_STATE = range(6)
+N_SP = SP_RULE_STATE + 2  # the battery-preferred rule's state has two entries
 
 NO_CAP_W = 1e30  # a charge or traction cap that leaves the plant's own limits alone
 

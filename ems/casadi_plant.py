@@ -37,6 +37,12 @@ nothing is re-written by hand. What the optimisers need over an interval of leng
     within 1.5 kW of it): the engine-cooling aux term needs it, and its kinks would add curvature too.
 
 All are scalar ``casadi.Function`` objects over SX; ``.map(N)`` evaluates them along a horizon.
+
+``battery_rollout(vehicle, n)`` is the one function of a horizon rather than an interval: the battery's
+SOC carried through ``n`` intervals of given lengths at given terminal powers (``mapaccum`` of the same
+``current_A``/``soc_after``/``power_limits_W``), with, at every interval's start, the derivatives a QP
+linearisation needs: ``d soc_next / d soc``, ``d soc_next / d P`` and ``d^2 soc_next / d P^2`` (CasADi's
+algorithmic differentiation), and the power limits.
 """
 from __future__ import annotations
 
@@ -103,6 +109,23 @@ def _envelope(p_W, fuel):
                 for j in range(1, len(slopes)))  # the ramps' value at p = 0, so that envelope(0) = idle fuel
     contact = xv[1] if len(xv) > 1 else p_W[-1]
     return ca.Function("fuel_convex", [x], [expr], ["p_dc_W"], ["fuel_kgps"]), float(contact)
+
+
+def battery_rollout(vehicle, n: int) -> ca.Function:
+    """``(soc0, p_batt_W[n], dt_s[n]) -> (soc[n] after each interval, dF/dsoc[n], dF/dP[n] [1/W],
+    d2F/dP2[n] [1/W^2], p_dis_max_W[n], p_ch_max_W[n])``, the derivatives and limits taken at each
+    interval's start ``(soc_k, P_k)`` of the rollout; ``F`` is one interval of eqs. 11-12 (``soc_after``
+    at the closed-form current)."""
+    bat = vehicle.battery
+    current = on(bat_eq.current_A, xp_casadi)
+    soc_after = on(bat_eq.soc_after, xp_casadi)
+    limits = on(bat_eq.power_limits_W, xp_casadi)
+    soc, pb, dt = ca.SX.sym("soc"), ca.SX.sym("p_batt_W"), ca.SX.sym("dt_s")
+    nxt = soc_after(soc, current(pb, soc, bat), dt, bat)
+    d_soc, d_p = ca.gradient(nxt, soc), ca.gradient(nxt, pb)
+    p_dis, p_ch = limits(soc, dt, bat)
+    step = ca.Function("battery_step", [soc, pb, dt], [nxt, d_soc, d_p, ca.gradient(d_p, pb), p_dis, p_ch])
+    return step.mapaccum("battery_rollout", n)
 
 
 def plant_functions(vehicle, dt_s: float) -> PlantFunctions:

@@ -50,6 +50,13 @@ def _count_named(name):
 _count = _count_named("--log-every")
 
 
+def _horizon(text):
+    """argparse type of --horizon: seconds > 0, or 'duty' (also 'inf') for the whole duty."""
+    if text.strip().lower() in ("duty", "inf"):
+        return math.inf
+    return _positive("--horizon")(text)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse prints usage too; keep it to one line)
         sys.stderr.write(f"ems: error: {message}\n")
@@ -65,6 +72,11 @@ def build_parser():
     s.add_argument("--strategy", default="conventional", help="energy-management strategy")
     s.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                    help="strategy option, e.g. soc_start=0.4 or min_on_s=300 (repeatable)")
+    s.add_argument("--horizon", type=_horizon, default=None,
+                   help="mpc: preview horizon [s] (default 120; 'duty' for the whole duty)")
+    s.add_argument("--perturb", action="append", default=[], choices=["heavier", "extra-stop", "longer-dwells"],
+                   help="mpc, rules: run a perturbed duty (+20 %% hauled mass, an unplanned 120 s stop, dwells "
+                        "+50 %%); the MPC still previews the duty as planned (repeatable)")
     s.add_argument("--dt", type=_positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
     s.add_argument("--log-every", type=_count, default=1, help="log every N-th step (default 1)")
     s.add_argument("--out", help="folder for the time series (CSV) and figures")
@@ -143,10 +155,21 @@ def cmd_simulate(args):
     from ems.rules import make_controller
     from sim.cases import load_vehicle
     from sim.duty import load_duty
+    from sim.perturbations import PERTURBATIONS
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
+    planned = duty
+    try:
+        for name in args.perturb:
+            duty = PERTURBATIONS[name](duty)
+    except ValueError as exc:
+        raise UsageError(f"--perturb: {exc}") from None
+    if args.strategy == "mpc":
+        return _mpc_run(args, vehicle, planned, duty)
+    if args.perturb and args.strategy == "nlp":
+        raise UsageError("--perturb: a plan is made for the duty it replays; use it with mpc or a rule")
     if args.strategy == "nlp":
         _, result, report = _planned(vehicle, duty, dt_s=1.0, sim_dt_s=args.dt, log_every=args.log_every)
         return _report_run(args, vehicle, duty, result, extra=report)
@@ -161,7 +184,36 @@ def cmd_simulate(args):
     return _report_run(args, vehicle, duty, result)
 
 
-def _report_run(args, vehicle, duty, result, extra=None):
+def _mpc_run(args, vehicle, planned, duty):
+    """``ems simulate --strategy mpc``: preview and terminal reference from the duty as planned."""
+    import dataclasses
+
+    from ems.mpc import MpcOptions, mpc_for, mpc_report
+    from ems.nlp import NlpError
+    from sim.simulator import simulate
+    if not vehicle.battery.present:
+        raise UsageError(f"--strategy mpc: vehicle {vehicle.name!r} has no battery to split the power with")
+    options = _options(args.option)
+    known = {f.name: f.type for f in dataclasses.fields(MpcOptions)}
+    for name in options:
+        if name not in known or name == "horizon_s":
+            raise UsageError(f"--option: strategy 'mpc' has no option {name!r} "
+                             f"(known: {', '.join(sorted(k for k in known if k != 'horizon_s'))}; horizon: --horizon)")
+    if "qp_max_iter" in options:
+        options["qp_max_iter"] = int(options["qp_max_iter"])
+    if args.horizon is not None:
+        options["horizon_s"] = args.horizon
+    try:
+        controller = mpc_for(vehicle, planned, MpcOptions(**options), sim_dt_s=args.dt)
+    except NlpError as exc:
+        raise SolverError(f"the MPC's terminal reference: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"--strategy mpc: {exc}") from None
+    result = simulate(vehicle, duty, controller, dt_s=args.dt, log_every=args.log_every)
+    return _report_run(args, vehicle, duty, result, mpc=mpc_report(vehicle, result, controller))
+
+
+def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
     controller = result.controller
     if args.out:
         out = Path(args.out)
@@ -174,9 +226,15 @@ def _report_run(args, vehicle, duty, result, extra=None):
         summary = result.summary()
         if extra:
             summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
+        if mpc:
+            summary.update(mpc)
         print(dumps(summary))
     else:
         print_summary(result)
+        if mpc:
+            print(f"  MPC                 : {mpc['mpc_steps']} QPs, {mpc['mpc_fallbacks']} fallbacks to battery-preferred "
+                  f"({mpc['qp_retries']} solved again from cold), QP median {mpc['qp_median_ms']:.2f} ms, "
+                  f"p99 {mpc['qp_p99_ms']:.2f} ms; fuel at the start SOC {mpc['fuel_soc_corrected_kg']:.2f} kg")
         if args.out:
             print(f"  wrote {args.out}/{vehicle.name}_{duty.name}_{controller.name}.csv and figures")
     return 0 if result.completed else 1

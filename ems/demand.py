@@ -15,7 +15,9 @@ SOC at the peaks, which costs fuel that the battery-preferred trajectory does no
   so that a replay drives the reference's trajectory (more power, from a split that keeps the engine on
   where the rule had it off, would otherwise make the train accelerate harder than the plan assumed);
 * ``p_aux_base_W``: the mean aux demand without its engine-dependent part (engine cooling); the optimiser
-  adds that part from its own engine state (``ems.casadi_plant.engine_aux``).
+  adds that part from its own engine state (``ems.casadi_plant.engine_aux``);
+* ``s_m``: the distance travelled along the path at every interval boundary, and ``stops_m`` the duty's
+  stops on it, so that a controller can tell where in the reference run a real run is (``ems.preview``).
 
 Means over the simulator's sub-steps keep the energies of the interval exact.
 """
@@ -42,6 +44,8 @@ class Demand:
     reference: dict            # the reference run's summary
     departures_s: np.ndarray = None  # the reference run's departure and arrival time of every movement
     arrivals_s: np.ndarray = None    # (empty for a speed trace, which is followed in time)
+    s_m: np.ndarray = None           # path distance at the interval boundaries (N + 1) [m]
+    stops_m: np.ndarray = None       # path coordinate of every stop of the duty (empty for a trace) [m]
 
     @property
     def n(self) -> int:
@@ -90,9 +94,12 @@ def demand_from_run(result, dt_s: float = 1.0) -> Demand:
         return x.reshape(n, sub).mean(axis=1)
     dep, arr = movement_times(result)
     peak = np.maximum(act, 0.0).reshape(n, sub).max(axis=1)
+    s_m = np.interp(np.arange(n + 1) * dt_s, np.concatenate([[0.0], t]), np.concatenate([[0.0], s["s_m"]]))
+    d = result.duty.arrays
+    stops = np.asarray(d.move_s_end_m, dtype=float) if d.kind == 0 else np.zeros(0)
     return Demand(dt_s=dt_s, t_s=np.arange(n) * dt_s, p_trac_W=mean(p_trac), p_aux_base_W=mean(aux_base),
-                  p_trac_max_W=peak,
-                  v_mps=mean(take("v_mps")), duration_s=float(end), reference=summ, departures_s=dep, arrivals_s=arr)
+                  p_trac_max_W=peak, v_mps=mean(take("v_mps")), duration_s=float(end), reference=summ,
+                  departures_s=dep, arrivals_s=arr, s_m=s_m, stops_m=stops)
 
 
 def movement_times(result):

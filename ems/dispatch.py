@@ -12,13 +12,43 @@ from ems.base import (
     KIND_PLAN,
     KIND_SETPOINT,
     NO_CAP_W,
+    OBS_DT,
+    OBS_P_CH_MAX,
+    OBS_P_DIS_MAX,
+    OBS_P_NEED,
+    OBS_SOC,
+    SP_FALLBACK,
+    SP_FINISHED,
+    SP_ON,
+    SP_REQUEST,
+    SP_RULE_STATE,
+    SP_SOC_CAP,
 )
 from ems.plan_follower import plan_decide
 from ems.rules import (
     battery_preferred_decide,
+    charge_cap_W,
+    charging_request_W,
     conventional_decide,
     diesel_preferred_decide,
 )
+
+
+@numba.njit(cache=True)
+def setpoint_decide(p, cs, obs):
+    """A set-point controller's decision (``ems.base``, ``SP_*``), written by its Python side between
+    segments; ``p`` are the battery-preferred rule's parameters when the controller has a fallback or an
+    SOC cap (capacity ``p[0]``, largest generator power ``p[1]``)."""
+    on, req, fin = cs[SP_ON] != 0.0, cs[SP_REQUEST], cs[SP_FINISHED] != 0.0
+    if cs.shape[0] > SP_FALLBACK and cs[SP_FALLBACK] != 0.0:
+        on, req, cap, fin = battery_preferred_decide(p, cs[SP_RULE_STATE:], obs)
+        return on, req, cap, NO_CAP_W, fin
+    if cs.shape[0] > SP_SOC_CAP and cs[SP_SOC_CAP] > 0.0:
+        cap = min(charge_cap_W(obs[OBS_SOC], cs[SP_SOC_CAP], p[0], obs[OBS_DT]), obs[OBS_P_CH_MAX])
+        if on:
+            req = charging_request_W(req, p[1], obs[OBS_P_NEED], cap, obs[OBS_P_DIS_MAX])
+        return on, req, cap, NO_CAP_W, fin
+    return on, req, NO_CAP_W, NO_CAP_W, fin
 
 
 @numba.njit(cache=True)
@@ -37,6 +67,5 @@ def decide(kind, p, cs, obs):
     if kind == KIND_PLAN:
         return plan_decide(p, cs, obs)
     if kind == KIND_SETPOINT:
-        # cs = [engine_on, power request, finished], written by the Python side between segments
-        return cs[0] != 0.0, cs[1], NO_CAP_W, NO_CAP_W, cs[2] != 0.0
+        return setpoint_decide(p, cs, obs)
     return False, 0.0, NO_CAP_W, NO_CAP_W, True

@@ -1,0 +1,107 @@
+"""MPC benchmark: time per control step on duty 5, and fuel against the NLP and the rules on every duty,
+nominal and perturbed (the MPC previewing the duty as planned).
+
+Goals (issue 6): median under 2 ms and p99 under 10 ms per control step (QP build + solve) on duty 5;
+with perfect preview the MPC's fuel (corrected to the start SOC) within 2 % of the NLP optimum on every
+duty and below both rule strategies; on the perturbed duties still below both rules.
+The timing runs come first, alone on the machine; the fuel study then runs one duty per worker process.
+Last line: mpc_median_ms=<median of the runs' medians> mpc_p99_ms=<median of their p99> worst_gap_pct=<...>
+Usage: python benchmarks/mpc_speed.py [--repeats N] [--workers N] [--duty FILE ...] [--no-fuel]
+"""
+import argparse
+import multiprocessing
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+VEHICLE = ROOT / "cases/vehicles/hybrid744.toml"
+RULES = ("diesel-preferred", "battery-preferred")
+
+
+def duty_study(duty_path: str) -> dict:
+    """NLP, MPC and both rules on one duty, nominal and with every perturbation."""
+    from ems.dp import soc_correction_kg
+    from ems.mpc import mpc_for, mpc_report
+    from ems.optimize import plan_and_replay
+    from ems.rules import make_controller
+    from sim.cases import load_vehicle
+    from sim.duty import load_duty
+    from sim.perturbations import PERTURBATIONS
+    from sim.simulator import simulate
+
+    vehicle = load_vehicle(VEHICLE)
+    planned = load_duty(duty_path)
+    plan, _, _ = plan_and_replay(vehicle, planned)
+    rows = []
+    for case in ("nominal", *PERTURBATIONS):
+        duty = planned if case == "nominal" else PERTURBATIONS[case](planned)
+        mpc = mpc_for(vehicle, planned, plan=plan)
+        res = simulate(vehicle, duty, mpc)
+        rep = mpc_report(vehicle, res, mpc)
+        rules = {}
+        for name in RULES:
+            s = simulate(vehicle, duty, make_controller(name, vehicle)).summary()
+            rules[name] = s["fuel_kg"] + soc_correction_kg(vehicle, vehicle.battery.soc_initial - s["soc_end"])
+        rows.append({"duty": planned.name, "case": case, "mpc_kg": rep["fuel_soc_corrected_kg"],
+                     "completed": res.completed, "fallbacks": rep["mpc_fallbacks"], "rules": rules,
+                     "nlp_kg": plan.fuel_kg})
+    return rows
+
+
+def timing(duty_path: str, repeats: int):
+    from ems.mpc import mpc_for
+    from ems.optimize import plan_and_replay
+    from sim.cases import load_vehicle
+    from sim.duty import load_duty
+    from sim.simulator import simulate
+    vehicle = load_vehicle(VEHICLE)
+    duty = load_duty(duty_path)
+    plan, _, _ = plan_and_replay(vehicle, duty)
+    med, p99 = [], []
+    for i in range(repeats):
+        mpc = mpc_for(vehicle, duty, plan=plan)
+        simulate(vehicle, duty, mpc)
+        r = mpc.report()
+        med.append(r["qp_median_ms"])
+        p99.append(r["qp_p99_ms"])
+        print(f"timing run {i + 1}: {r['mpc_steps']} control steps, median {r['qp_median_ms']:.2f} ms, "
+              f"p99 {r['qp_p99_ms']:.2f} ms, max {r['qp_max_ms']:.1f} ms, fallbacks {r['mpc_fallbacks']}", flush=True)
+    return statistics.median(med), statistics.median(p99)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--duty", action="append", default=None)
+    ap.add_argument("--no-fuel", action="store_true", help="only the timing on duty 5")
+    args = ap.parse_args()
+    med, p99 = timing(str(ROOT / "cases/duties/duty5.toml"), args.repeats)
+    worst = float("nan")
+    if not args.no_fuel:
+        duties = args.duty or [str(p) for p in sorted((ROOT / "cases/duties").glob("duty*.toml"))]
+        with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            rows = [r for rs in pool.map(duty_study, duties) for r in rs]
+        print(f"{'duty':<7s} {'case':<14s} {'MPC kg':>8s} {'NLP kg':>8s} {'gap %':>7s} {'DP-rule kg':>10s} "
+              f"{'BP-rule kg':>10s} {'below rules':>11s} fallbacks")
+        gaps = []
+        for r in rows:
+            gap = 100.0 * (r["mpc_kg"] / r["nlp_kg"] - 1.0)
+            if r["case"] == "nominal":
+                gaps.append(gap)
+            below = all(r["mpc_kg"] < v for v in r["rules"].values())
+            print(f"{r['duty']:<7s} {r['case']:<14s} {r['mpc_kg']:8.3f} {r['nlp_kg']:8.3f} "
+                  f"{gap if r['case'] == 'nominal' else float('nan'):7.2f} {r['rules']['diesel-preferred']:10.3f} "
+                  f"{r['rules']['battery-preferred']:10.3f} {'yes' if below else 'NO':>11s} {r['fallbacks']}")
+        worst = max(gaps)
+        print("fuel: SOC-corrected to the start SOC (ems.dp.soc_correction_kg); gap: MPC against the NLP plan, "
+              "nominal duties (perfect preview)")
+    print(f"mpc_median_ms={med:.2f} mpc_p99_ms={p99:.2f} worst_gap_pct={worst:.2f}")
+
+
+if __name__ == "__main__":
+    main()

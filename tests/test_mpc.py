@@ -1,0 +1,186 @@
+"""The receding-horizon controller (ems.mpc) in closed loop, its QP's plant model, the preview clock and
+the duty perturbations."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ems.mpc import Mpc, MpcOptions, mpc_for, mpc_report
+from sim.duty import load_duty
+from sim.simulator import simulate
+from tests.conftest import CASES, DUTIES
+
+
+@pytest.fixture(scope="module")
+def mpc_runs(hybrid744, plans):
+    """The MPC (defaults: 120 s horizon, 1 s control step) on every shipped duty with perfect preview."""
+    out = {}
+    for path in DUTIES:
+        plan = plans[path.stem][0]
+        mpc = mpc_for(hybrid744, load_duty(path), plan=plan)
+        result = simulate(hybrid744, load_duty(path), mpc)
+        out[path.stem] = (mpc, result, mpc_report(hybrid744, result, mpc))
+    return out
+
+
+@pytest.mark.parametrize("name", [p.stem for p in DUTIES])
+def test_mpc_closes_the_loop_on_every_duty(mpc_runs, plans, name):
+    """Zero fallbacks with perfect preview: every QP is OSQP-'solved'; the run completes, ends at the start
+    SOC (it charges back after the duty as the rules do: 1e-3 is the last control step's charge), its energy
+    balance closes (1e-9, as every simulation's), and one QP was solved per control step of the duty."""
+    mpc, result, rep = mpc_runs[name]
+    s = result.summary()
+    assert s["completed"]
+    assert rep["mpc_fallbacks"] == 0 and set(rep["qp_statuses"]) == {"solved"}, rep["qp_statuses"]
+    assert s["soc_end"] == pytest.approx(mpc.soc_end, abs=1e-3)
+    assert s["energy_balance_rel"] < 1e-9
+    assert rep["mpc_steps"] == pytest.approx(s["duration_s"] / mpc.control_dt_s, abs=2)
+    # the rounding never runs the engine for less than a block (30 s) unless the duty ends
+    on = result.series["engine_on"] > 0.5
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    runs_s = (edges[1::2] - edges[0::2]) * result.dt_s
+    assert np.all(runs_s[:-1] >= mpc.block_s - 1.0 - 1e-9), runs_s.min()
+
+
+def test_mpc_beats_the_rules_on_duty5(mpc_runs, plans, hybrid744):
+    """On the reference duty the MPC's fuel at the start SOC is below both rules' (the rules end at the
+    start SOC too: 95 %), and within 2 % of the NLP plan it previews (the issue's target)."""
+    _, result, rep = mpc_runs["duty5"]
+    plan, _, _, rules = plans["duty5"]
+    for name, r in rules.items():
+        assert rep["fuel_soc_corrected_kg"] < r["fuel_kg"], name
+    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
+
+
+def test_full_horizon_reproduces_the_nlp(hybrid744, plans):
+    """With the horizon covering the whole duty and no reference but the duty's terminal SOC, the MPC finds
+    the NLP's fuel by itself within 2 % (the issue's tolerance: both round a relaxation into 30-s blocks at
+    the best point). Duty 6 (the shortest), a 5 s control step and 30 s intervals keep the test quick."""
+    plan = plans["duty6"][0]
+    opts = MpcOptions(horizon_s=math.inf, control_dt_s=5.0, coarse_s=30.0)
+    mpc = Mpc(hybrid744, plan.demand, None, opts)
+    assert mpc.edges[-1] >= plan.demand.n * plan.demand.dt_s
+    result = simulate(hybrid744, load_duty(CASES / "duties" / "duty6.toml"), mpc)
+    rep = mpc_report(hybrid744, result, mpc)
+    assert result.completed and rep["mpc_fallbacks"] == 0
+    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
+
+
+def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
+    """OSQP limited to one iteration never solves: every control step falls back, is counted and logged with
+    OSQP's status, and the run is the battery-preferred rule's own, step for step up to the end of the duty
+    (the fallback runs the compiled rule at every plant step)."""
+    from ems.rules import make_controller
+    plan = plans["duty7"][0]
+    duty = load_duty(CASES / "duties" / "duty7.toml")
+    mpc = Mpc(hybrid744, plan.demand, plan.soc, MpcOptions(qp_max_iter=1))
+    a = simulate(hybrid744, duty, mpc)
+    rep = mpc.report()
+    assert rep["mpc_fallbacks"] == rep["mpc_steps"] > 1000
+    assert rep["qp_statuses"] == {"maximum iterations reached": rep["mpc_steps"]}
+    assert rep["fallback_steps"][0] == {"t_s": 0.0, "status": "maximum iterations reached"}
+    b = simulate(hybrid744, duty, make_controller("battery-preferred", hybrid744))
+    end = b.summary()["duration_s"]
+    k = int(round(end / a.dt_s)) - 1
+    for ch in ("fuel_kg", "soc", "P_gen_dc_W", "v_mps"):
+        assert a.series[ch][k] == pytest.approx(b.series[ch][k], rel=1e-9, abs=1e-9), ch
+
+
+def test_qp_battery_model_is_the_simulators(hybrid744):
+    """The QP's battery rollout (CasADi, eqs. 11-12) equals the simulator's compiled equations step by step
+    (1e-12: the same code on two backends), and its derivative matches a finite difference (1e-6 relative:
+    central difference of a smooth function at 1 W)."""
+    from ems.casadi_plant import battery_rollout
+    from sim import battery as bat
+    b = hybrid744.battery
+    p = np.array([300e3, -200e3, 50e3, 800e3, -600e3])
+    dt = np.array([1.0, 1.0, 10.0, 2.0, 5.0])
+    soc_next, _, dp, _, p_dis, p_ch = (np.asarray(v).ravel() for v in battery_rollout(hybrid744, 5)(0.7, p, dt))
+    soc = 0.7
+    for k in range(5):
+        i = bat.current_A(p[k], soc, b)
+        lim = bat.power_limits_W(soc, dt[k], b)
+        assert (p_dis[k], p_ch[k]) == pytest.approx(lim, rel=1e-12)
+        fd = (bat.soc_after(soc, bat.current_A(p[k] + 1.0, soc, b), dt[k], b)
+              - bat.soc_after(soc, bat.current_A(p[k] - 1.0, soc, b), dt[k], b)) / 2.0
+        assert dp[k] == pytest.approx(fd, rel=1e-6)
+        soc = bat.soc_after(soc, i, dt[k], b)
+        assert soc_next[k] == pytest.approx(soc, abs=1e-12)
+
+
+def test_fuel_segments_bound_the_generator_set(hybrid744):
+    """The QP's fuel model: its chord through the off point is exact at the best point and below the true
+    curve elsewhere (the convex envelope), and the quadratic above the knee stays within 2 % of the curve up to
+    97 % of the maximum power (least squares of a smooth convex curve over 75 kW); in the steep last few kW
+    (where the full-load curve bends, see ems.casadi_plant) it underestimates by up to 8 %."""
+    from ems.best_point import steady_points
+    from ems.mpc_qp import QpModel
+    m = QpModel.for_vehicle(hybrid744)
+    f = m.free
+    p = np.linspace(5e3, m.p_max_W, 200)
+    true = steady_points(hybrid744.engine, hybrid744.generator, p).fuel_kgps
+    x = np.maximum(p - f.knee_W, 0.0)
+    model = f.slope1_kgpJ * np.minimum(p, f.knee_W) + f.slope2_kgpJ * x + 0.5 * f.curv2_kgpJ2 * x * x
+    below = p <= f.knee_W
+    assert np.all(model[below] <= true[below] * (1 + 1e-9))
+    assert model[np.argmin(np.abs(p - f.knee_W))] == pytest.approx(true[np.argmin(np.abs(p - f.knee_W))], rel=5e-3)
+    top = p <= 0.97 * m.p_max_W
+    assert np.all(np.abs(model[~below & top] / true[~below & top] - 1.0) < 0.02)
+    assert np.all(np.abs(model[~below] / true[~below] - 1.0) < 0.08)
+
+
+def test_preview_clock_follows_the_train_not_the_wall_clock(plans):
+    """Standing longer than planned holds the reference clock one control step before the departure; moving,
+    the reference time is where the reference train was at that distance; an unplanned stop holds it."""
+    from ems.preview import PreviewClock
+    d = plans["duty5"][0].demand
+    clock = PreviewClock(d, hold_s=1.0)
+    assert clock.reference_time(10.0, 0.0, True) == pytest.approx(10.0)
+    assert clock.reference_time(5000.0, 0.0, True) == pytest.approx(d.departures_s[0] - 1.0)
+    k = int(d.departures_s[1]) + 20
+    s_mid = d.s_m[k]
+    assert clock.reference_time(1e6, s_mid, False) == pytest.approx(k * d.dt_s, abs=1.0)
+    assert clock.reference_time(2e6, s_mid, True) == pytest.approx(k * d.dt_s, abs=1.0)
+    at_stop = clock.reference_time(3e6, d.stops_m[0], True)
+    assert at_stop == pytest.approx(d.arrivals_s[0], abs=1e-9)
+
+
+def test_perturbations_change_only_what_they_say(hybrid744):
+    """+20 % hauled mass, +50 % dwells, and an unplanned stop that splits the longest movement in two
+    halves of the same length; the perturbed duties still run to the end with a rule."""
+    from ems.rules import make_controller
+    from sim.perturbations import extra_stop, heavier_train, longer_dwells
+    duty = load_duty(CASES / "duties" / "duty5.toml")
+    a = duty.arrays
+    h = heavier_train(duty).arrays
+    assert np.allclose(h.move_wagon_kg, 1.2 * a.move_wagon_kg) and np.array_equal(h.move_dwell_s, a.move_dwell_s)
+    w = longer_dwells(duty).arrays
+    assert np.allclose(w.move_dwell_s, 1.5 * a.move_dwell_s) and w.start_dwell_s == 1.5 * a.start_dwell_s
+    e = extra_stop(duty).arrays
+    assert len(e.move_s_end_m) == len(a.move_s_end_m) + 1 and e.move_s_end_m[-1] == a.move_s_end_m[-1]
+    m = int(np.argmax(np.diff(np.r_[0.0, a.move_s_end_m])))
+    assert e.move_s_end_m[m] == pytest.approx(0.5 * (a.move_s_end_m[m] + (a.move_s_end_m[m - 1] if m else 0.0)))
+    assert e.move_dwell_s[m] == 120.0 and e.move_wagon_kg[m] == e.move_wagon_kg[m + 1] == a.move_wagon_kg[m]
+    for d in (heavier_train(duty), longer_dwells(duty), extra_stop(duty)):
+        assert simulate(hybrid744, d, make_controller("battery-preferred", hybrid744)).completed, d.name
+
+
+def test_cli_mpc_json_keys_and_bad_input(capsys):
+    """``ems simulate --strategy mpc`` prints the MPC's figures in its JSON; bad options are one-line
+    errors with exit code 2. (The whole-duty horizon on duty 6 needs no NLP, which keeps this quick.)"""
+    from ems.cli import main
+    args = ["simulate", "--vehicle", str(CASES / "vehicles" / "hybrid744.toml"),
+            "--duty", str(CASES / "duties" / "duty6.toml"), "--strategy", "mpc"]
+    rc = main(args + ["--horizon", "duty", "--option", "control_dt_s=5", "--option", "coarse_s=60", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["completed"]
+    for key in ("mpc_steps", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms"):
+        assert key in out
+    assert out["mpc_fallbacks"] == 0 and out["mpc_steps"] > 600
+    assert main(args + ["--option", "nothing=1"]) == 2
+    assert "no option 'nothing'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(args + ["--horizon", "-5"])
+    assert exc.value.code == 2
+    assert main(["simulate", "--strategy", "mpc"]) == 2  # the diesel 744 has no battery
