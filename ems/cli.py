@@ -194,7 +194,7 @@ def _mpc_run(args, vehicle, planned, duty):
     if not vehicle.battery.present:
         raise UsageError(f"--strategy mpc: vehicle {vehicle.name!r} has no battery to split the power with")
     options = _options(args.option)
-    known = {f.name: f.type for f in dataclasses.fields(MpcOptions)}
+    known = {f.name for f in dataclasses.fields(MpcOptions)}
     for name in options:
         if name not in known or name == "horizon_s":
             raise UsageError(f"--option: strategy 'mpc' has no option {name!r} "

@@ -55,7 +55,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ems.base import KIND_SETPOINT, N_SP, SP_FALLBACK, SP_FINISHED, SP_ON, SP_REQUEST, SP_SOC_CAP
+from ems.base import (
+    KIND_SETPOINT,
+    N_SP,
+    SP_FALLBACK,
+    SP_FINISHED,
+    SP_ON,
+    SP_REQUEST,
+    SP_SOC_CAP,
+)
 from ems.mpc_qp import HorizonQp, QpModel, horizon_edges
 from ems.preview import DemandPreview, PreviewClock
 from ems.rules import BatteryPreferred
@@ -96,6 +104,7 @@ class MpcLog:
         ms = np.asarray(self.qp_ms) if self.qp_ms else np.zeros(1)
         return {"mpc_steps": len(self.qp_ms), "mpc_fallbacks": len(self.fallbacks), "qp_retries": self.retries,
                 "qp_median_ms": float(np.median(ms)), "qp_p99_ms": float(np.percentile(ms, 99)),
+                "qp_build_median_ms": float(np.median(self.build_ms)) if self.build_ms else 0.0,
                 "qp_max_ms": float(ms.max()), "qp_statuses": dict(self.statuses),
                 "fallback_steps": [{"t_s": t, "status": s} for t, s in self.fallbacks[:50]]}
 
@@ -140,6 +149,7 @@ class Mpc:
         # average; the reference is lowered by that so that the SOC oscillates around the optimum's
         self._rounding_offset = 0.5 * self.model.p_best_W * self.block_s / (vehicle.battery.capacity_Wh * 3600.0)
         left = self.edges[:-1]
+        self._h = np.diff(self.edges)
         self._in_block = left < self.block_s - 1e-9
         ramp = vehicle.engine.ramp_up_Wps
         self._in_lead = left < self.model.p_max_W / ramp + opts.control_dt_s
@@ -195,7 +205,7 @@ class Mpc:
             self._warm = None
             return
         self._warm = self.qp.shifted(sol.x)
-        h = np.diff(self.edges)
+        h = self._h
         share = float(np.sum((h * sol.share)[self._in_block]) / np.sum(h[self._in_block]))
         must = bool(np.any((need_hi > MUST_ON_SHARE * sol.p_dis_W)[self._in_lead]))
         if engine_on and t < self._commit_until - 1e-9:
@@ -217,8 +227,7 @@ class Mpc:
         self.log.qp_ms[-1] += sol.build_ms + sol.solve_ms
         if not sol.ok:
             return False
-        h = np.diff(self.edges)
-        return float(np.sum(h * (sol.p_res_W - relaxed.p_res_W))) <= DUMP_TOL_J
+        return float(np.sum(self._h * (sol.p_res_W - relaxed.p_res_W))) <= DUMP_TOL_J
 
     def report(self) -> dict:
         return self.log.summary()

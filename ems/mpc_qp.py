@@ -80,13 +80,12 @@ IG1, IG2, IR, IE = range(NV)
 
 class FuelSegments(NamedTuple):
     """Convex fuel model ``base + slope1 g1 + slope2 g2 + curv2 g2^2 / 2`` [kg/s], ``0 <= g1 <= knee``,
-    ``0 <= g2 <= top - knee`` (powers [W])."""
+    ``0 <= g2`` (powers [W]; the top is the generator set's maximum, ``QpModel.p_max_W``)."""
     base_kgps: float
     slope1_kgpJ: float
     knee_W: float
     slope2_kgpJ: float
     curv2_kgpJ2: float
-    top_W: float
 
 
 def fit_segments(p_W, fuel_kgps, knee_W, base_kgps) -> FuelSegments:
@@ -100,7 +99,7 @@ def fit_segments(p_W, fuel_kgps, knee_W, base_kgps) -> FuelSegments:
     if m < SLOPE_MARGIN * slope1 or c < 0.0:
         m = max(m, SLOPE_MARGIN * slope1)
         c = max(float(np.sum(0.5 * x * x * (y - m * x)) / np.sum(0.25 * x ** 4)), 0.0)
-    return FuelSegments(base_kgps, slope1, knee_W, float(m), float(c), float(p_W[-1]))
+    return FuelSegments(base_kgps, slope1, knee_W, float(m), float(c))
 
 
 @dataclass(frozen=True)

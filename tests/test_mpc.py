@@ -25,7 +25,7 @@ def mpc_runs(hybrid744, plans):
 
 
 @pytest.mark.parametrize("name", [p.stem for p in DUTIES])
-def test_mpc_closes_the_loop_on_every_duty(mpc_runs, plans, name):
+def test_mpc_closes_the_loop_on_every_duty(mpc_runs, name):
     """Zero fallbacks with perfect preview: every QP is OSQP-'solved'; the run completes, ends at the start
     SOC (it charges back after the duty as the rules do: 1e-3 is the last control step's charge), its energy
     balance closes (1e-9, as every simulation's), and one QP was solved per control step of the duty."""
@@ -36,7 +36,8 @@ def test_mpc_closes_the_loop_on_every_duty(mpc_runs, plans, name):
     assert s["soc_end"] == pytest.approx(mpc.soc_end, abs=1e-3)
     assert s["energy_balance_rel"] < 1e-9
     assert rep["mpc_steps"] == pytest.approx(s["duration_s"] / mpc.control_dt_s, abs=2)
-    # the rounding never runs the engine for less than a block (30 s) unless the duty ends
+    # the rounding never runs the engine for less than a block (30 s) unless the duty ends; 1 s of slack:
+    # a start and a stop each take effect at a control step, so a run's length is known to one step
     on = result.series["engine_on"] > 0.5
     edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
     runs_s = (edges[1::2] - edges[0::2]) * result.dt_s
@@ -46,7 +47,7 @@ def test_mpc_closes_the_loop_on_every_duty(mpc_runs, plans, name):
 def test_mpc_beats_the_rules_on_duty5(mpc_runs, plans, hybrid744):
     """On the reference duty the MPC's fuel at the start SOC is below both rules' (the rules end at the
     start SOC too: 95 %), and within 2 % of the NLP plan it previews (the issue's target)."""
-    _, result, rep = mpc_runs["duty5"]
+    _, _, rep = mpc_runs["duty5"]
     plan, _, _, rules = plans["duty5"]
     for name, r in rules.items():
         assert rep["fuel_soc_corrected_kg"] < r["fuel_kg"], name
@@ -83,7 +84,7 @@ def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
     assert rep["fallback_steps"][0] == {"t_s": 0.0, "status": "maximum iterations reached"}
     b = simulate(hybrid744, duty, make_controller("battery-preferred", hybrid744))
     end = b.summary()["duration_s"]
-    k = int(round(end / a.dt_s)) - 1
+    k = round(end / a.dt_s) - 1
     for ch in ("fuel_kg", "soc", "P_gen_dc_W", "v_mps"):
         assert a.series[ch][k] == pytest.approx(b.series[ch][k], rel=1e-9, abs=1e-9), ch
 
