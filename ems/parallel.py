@@ -1,17 +1,25 @@
-"""Run many independent simulations on the machine's cores, with a progress bar.
+"""Run many independent computations on the machine's cores, with a progress bar.
 
-A job names its case files (not objects), so that a worker process loads them itself; the worker returns
-the run's summary and, when asked, its logged series. Workers are started with ``spawn`` (a fresh
-interpreter that loads the compiled kernels from numba's disk cache), which is safe with numba's
-threading layer; with one core or one job everything runs in this process.
+``run_calls`` runs named calls ``key -> (function, argument)`` in worker processes; a finished call may
+ask for more (``follow_up``), so that a computation that needs another's result (the MPC needs the NLP
+plan of its duty) starts as soon as that result is in, while the rest keep the cores busy. Functions and
+arguments must be picklable: a job names its case files (not objects), so that a worker loads them
+itself. Workers are started with ``spawn`` (a fresh interpreter that loads the compiled kernels from
+numba's disk cache), which is safe with numba's threading layer; with one worker everything runs in this
+process, in submission order.
+
+``run_jobs`` is the simple case: one simulation per ``Job``, returning the run's summary and, when asked,
+its logged series.
 """
 from __future__ import annotations
 
 import multiprocessing
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from typing import Callable
 
 from tqdm import tqdm
 
@@ -43,22 +51,49 @@ def workers_for(n_jobs: int) -> int:
     return max(1, min(n_jobs, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()))
 
 
-def run_jobs(jobs: list[Job], *, workers: int | None = None, desc: str = "runs", progress: bool = True) -> list[dict]:
-    """Run ``jobs`` in parallel; results in the order of ``jobs``."""
-    workers = workers or workers_for(len(jobs))
-    bar = tqdm(total=len(jobs), desc=desc, unit="run", file=sys.stderr, disable=not progress)
-    out: list = [None] * len(jobs)
+Calls = dict  # key -> (function, argument)
+
+
+def run_calls(calls: Calls, *, workers: int | None = None, desc: str = "runs", progress: bool = True,
+              follow_up: Callable[[object, object], Calls] | None = None) -> dict:
+    """Run every call and every follow-up call; returns ``{key: function(argument)}``.
+
+    ``follow_up(key, result)`` (optional) returns further calls, started before the remaining ones. Calls
+    are started in the order given (put the long ones first). An exception in a call is raised here."""
+    pending = deque(calls.items())
+    workers = workers or workers_for(len(calls))
+    out: dict = {}
+    bar = tqdm(total=len(calls), desc=desc, unit="run", file=sys.stderr, disable=not progress)
+
+    def done(key, result):
+        out[key] = result
+        bar.update()
+        more = follow_up(key, result) if follow_up else {}
+        bar.total += len(more)
+        bar.refresh()
+        pending.extendleft(reversed(list(more.items())))  # a follow-up goes first: it waited already
+
     try:
         if workers == 1:
-            for i, job in enumerate(jobs):
-                out[i] = run_job(job)
-                bar.update()
+            while pending:
+                key, (fn, arg) = pending.popleft()
+                done(key, fn(arg))
             return out
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-            for fut in as_completed(futures):
-                out[futures[fut]] = fut.result()
-                bar.update()
+            running = {}
+            while pending or running:
+                while pending and len(running) < workers:
+                    key, (fn, arg) = pending.popleft()
+                    running[pool.submit(fn, arg)] = key
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    done(running.pop(fut), fut.result())
         return out
     finally:
         bar.close()
+
+
+def run_jobs(jobs: list[Job], *, workers: int | None = None, desc: str = "runs", progress: bool = True) -> list[dict]:
+    """Run ``jobs`` in parallel; results in the order of ``jobs``."""
+    out = run_calls({i: (run_job, job) for i, job in enumerate(jobs)}, workers=workers, desc=desc, progress=progress)
+    return [out[i] for i in range(len(jobs))]
