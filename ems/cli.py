@@ -1,4 +1,5 @@
-"""Command line: ``ems simulate`` (one run) and ``ems reproduce`` (the paper's study).
+"""Command line: ``ems compare`` (every strategy against the optimum: the main job), ``ems simulate`` (one
+run), ``ems optimize`` (the optimal split of a duty) and ``ems reproduce`` (the paper's study).
 
 Bad input (a missing or malformed case file, an unknown strategy, a bad option value) is reported as
 one line on stderr naming the file, the field and the value, with exit code 2 and no traceback.
@@ -10,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from ems.compare import STRATEGIES as COMPARE_STRATEGIES
 from sim.errors import CaseError
 
 
@@ -97,6 +99,21 @@ def build_parser():
                    help="fuel cost of a start [kg] (default: the rotor spin-up, about 4 g)")
     o.add_argument("--out", help="folder for the plan (CSV) and figures")
     o.add_argument("--json", action="store_true", help="print one JSON object")
+
+    c = sub.add_parser("compare", help="every strategy against the optimum, duty by duty: report, tables, figures")
+    c.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="hybrid vehicle case (TOML)")
+    c.add_argument("--baseline", default="cases/vehicles/loco744.toml",
+                   help="vehicle of the conventional strategy (default the diesel 744)")
+    c.add_argument("--duty", nargs="+", action="extend", default=None, metavar="FILE",
+                   help="duty cases (default cases/duties/duty5.toml); e.g. --duty cases/duties/*.toml")
+    c.add_argument("--strategies", default=",".join(COMPARE_STRATEGIES),
+                   help=f"comma-separated (default all: {','.join(COMPARE_STRATEGIES)})")
+    c.add_argument("--out", default="reports", help="report folder (default reports)")
+    c.add_argument("--dt", type=_positive("--dt"), default=0.1, help="plant step [s] (default 0.1)")
+    c.add_argument("--step", type=_positive("--step"), default=1.0,
+                   help="decision interval of NLP, DP and bound, control step of the MPC [s] (default 1)")
+    c.add_argument("--workers", type=_count_named("--workers"), default=None, help="processes (default: all cores)")
+    c.add_argument("--json", action="store_true", help="print the results object (results.json) instead")
 
     r = sub.add_parser("reproduce", help="the paper's study: 3 variants x 8 duties, report beside the paper's figures")
     r.add_argument("--cases", default="cases", help="case folder with vehicles/ and duties/ (default cases)")
@@ -356,10 +373,57 @@ def cmd_reproduce(args):
     return 0 if all(r["completed"] for r in table["runs"]) else 1
 
 
+def cmd_compare(args):
+    from ems.compare import ON_BASELINE, Setup, compare, parse_strategies
+    from ems.compare_report import results_object, write_outputs
+    from ems.reproduce import dumps
+    from sim.cases import load_vehicle
+    from sim.duty import load_duty
+    try:
+        strategies = parse_strategies(args.strategies)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    duties = list(dict.fromkeys(args.duty or ["cases/duties/duty5.toml"]))
+    for duty in duties:  # every case is read here, before any worker starts: a bad file is one clear line
+        load_duty(duty)
+    if any(s not in ON_BASELINE for s in strategies):
+        vehicle = load_vehicle(args.vehicle)
+        if not vehicle.battery.present:
+            raise UsageError(f"--vehicle: {args.vehicle} has no battery; the hybrid strategies need one "
+                             f"(the diesel goes in --baseline)")
+    if any(s in ON_BASELINE for s in strategies):
+        load_vehicle(args.baseline)
+    sub = round(args.step / args.dt)
+    if sub < 1 or abs(sub * args.dt - args.step) > 1e-9 * args.step:
+        raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s")
+    setup = Setup(args.vehicle, args.baseline, dt_s=args.dt, step_s=args.step)
+    table = compare(setup, duties, strategies, workers=args.workers)
+    write_outputs(table, Path(args.out))
+    results = results_object(table)
+    incomplete = [f"{d['duty']}/{r['strategy']}" for d in table["duties"] for r in d["rows"] if not r.get("completed")]
+    if args.json:
+        print(dumps(results))
+    else:
+        for d in table["duties"]:
+            print(f"{d['duty']}: fuel at the start SOC [kg] (gap to the bound, to the DP)")
+            for r in d["rows"]:
+                x = r.get("fuel_soc_corrected_kg")
+                if x is None:
+                    print(f"  {r['strategy']:<18s} {r['status']}")
+                    continue
+                gb, gd = r.get("gap_bound_pct"), r.get("gap_dp_pct")
+                print(f"  {r['strategy']:<18s} {x:8.3f}   {'' if gb is None else f'{gb:+7.1f} %'}"
+                      f"   {'' if gd is None else f'{gd:+7.1f} %'}")
+        print(f"{len(table['duties'])} duties, {len(incomplete)} runs not completed"
+              f"{': ' + ', '.join(incomplete) if incomplete else ''}; wrote {args.out}/report.md and report.html")
+    return 1 if incomplete else 0
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        return {"simulate": cmd_simulate, "optimize": cmd_optimize, "reproduce": cmd_reproduce}[args.command](args)
+        return {"simulate": cmd_simulate, "optimize": cmd_optimize, "reproduce": cmd_reproduce,
+                "compare": cmd_compare}[args.command](args)
     except (CaseError, UsageError) as exc:
         sys.stderr.write(f"ems: error: {exc}\n")
         return 2
