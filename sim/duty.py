@@ -1,17 +1,39 @@
 """Drive cycles: a distance-based duty (speed limits and grade along the track, stops with dwell
 times, the train's weight between stops, reversals) or a measured speed trace (time-based).
 
-A duty is data (``cases/duties/*.toml`` or ``*.csv``); ``load_duty`` turns it into ``DutyArrays``, the
-flat arrays the compiled train control reads. Positions: ``x`` is the track position, ``s`` the
-distance travelled along the path (it grows on every movement, also when the train reverses). Grade
-signs are turned into the direction of travel, so the kernel only sees grades along ``s``.
-Simplification: the train is a point mass for grades and speed limits (train length ignored).
+A duty is data (``cases/duties/*.toml`` or ``*.csv``, format in ``cases/duties/README.md``);
+``load_duty`` turns it into ``DutyArrays``, the flat arrays the compiled train control reads.
+Positions: ``x`` is the track position, ``s`` the distance travelled along the path (it grows on every
+movement, also when the train reverses). Grade signs are turned into the direction of travel, so the
+kernel only sees grades along ``s``. Simplification: the train is a point mass for grades and speed
+limits (train length ignored).
+
+What a duty file may hold is declared once in ``DUTY`` (key, unit, range, default; read by
+``sim.schema``): unknown keys and wrong types are errors, and every error names the file, the dotted
+field (``move[3].dwell_s``, ``track.grade[2][0]``) and the value. Beyond each field's own range:
+
+* **The track** is where both profiles are defined: it begins at the later of the first
+  ``track.grade`` and ``track.speed_limit`` positions and has no end, since the last breakpoint of
+  each table holds beyond it (cases/duties/README.md). Every stop, the start (``start.position_m``)
+  and each ``move[i].to_m``, must lie on it. The profiles' positions increase strictly.
+* **Speed limits** are >= 0 km/h: 0 is a closed stretch of track, which loads; the simulator ends a
+  duty that meets one with ``completed: false`` and the place. Negative limits are errors, and so is a
+  move's ``max_speed_kmh`` of 0 (a move that may not move). Grades lie within +-100 per mille (steeper
+  than any adhesion railway: a larger number is a unit slip).
+* **Hauled load**: ``hauled_t > 0`` needs ``wagons >= 1`` and ``wagons >= 1`` needs ``hauled_t > 0``;
+  the mean mass per wagon lies in ``WAGON_MASS_T`` (outside it the mass is in kg or the count is off).
+  The same holds for ``[start]``, whose wagons stand coupled during the first dwell.
+* A move must move (``to_m`` differs from the previous stop); dwell times are >= 0 s.
+
+A speed trace (CSV) has the header ``time_s,speed_kmh[,grade_permille][,mass_t]`` (each column once),
+at least 2 rows; time starts at 0 s and increases strictly, speed and mass are >= 0, grades within
++-100 per mille; errors name the file's line and column (``line 12.speed_kmh``).
 """
 from __future__ import annotations
 
 import csv
+import io
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -19,17 +41,52 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.errors import CaseError
+from sim.schema import (ABSENT, NONNEGATIVE, POSITIVE, Choice, Int, Interval, Num, Profile, Table, Tables, Text,
+                        read_text, read_toml, show)
 
 KIND_DISTANCE = 0
 KIND_TRACE = 1
 
 WAGON_TYPES = ("P4", "T4", "T2", "U4", "U2")
 TRACE_DEFAULT_WAGON_TYPE = "T4"  # loaded four-axle freight: the usual hauled load of a shunter
+# mean mass of one hauled wagon [t]: from the lightest two-axle wagons (about 8 t tare) to heavy special
+# wagons (a few hundred t); the shipped duties use 12-90 t
+WAGON_MASS_T = (2.0, 500.0)
+GRADE_RANGE = "[-100, 100]"
+GRADE_WHY = "steeper than any adhesion railway; a larger number is a unit slip"
 
-_DUTY_KEYS = {"name", "title", "description", "source", "track", "start", "move"}
-_TRACK_KEYS = {"grade", "speed_limit"}
-_START_KEYS = {"position_m", "dwell_s", "hauled_t", "wagons", "wagon_type"}
-_MOVE_KEYS = {"to_m", "max_speed_kmh", "hauled_t", "wagons", "wagon_type", "dwell_s", "note"}
+
+def _train_fields(type_default):
+    return [Num("hauled_t", "t", NONNEGATIVE, default=0.0), Int("wagons", "[0, inf)", default=0),
+            Choice("wagon_type", WAGON_TYPES, default=type_default)]
+
+
+DUTY = Table("", [
+    Text("name", nonempty=True),
+    Text("title", default=ABSENT),
+    Text("description", default=""),
+    Text("source", default=""),
+    Table("track", [
+        Profile("grade", "per mille", GRADE_RANGE, why=GRADE_WHY),
+        Profile("speed_limit", "km/h", NONNEGATIVE, why="0 is a closed stretch of track"),
+    ]),
+    Table("start", [
+        Num("position_m", "m", default=0.0),
+        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        *_train_fields(ABSENT),
+    ]),
+    Tables("move", Table("move", [
+        Num("to_m", "m"),
+        Num("max_speed_kmh", "km/h", POSITIVE, default=ABSENT),
+        *_train_fields(TRACE_DEFAULT_WAGON_TYPE),
+        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        Text("note", default=""),
+    ])),
+])
+
+TRACE_COLUMNS = {"time_s": ("s", "[0, inf)"), "speed_kmh": ("km/h", NONNEGATIVE),  # column: (unit, range)
+                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", NONNEGATIVE)}
+TRACE_REQUIRED = ("time_s", "speed_kmh")
 
 
 class DutyArrays(NamedTuple):
@@ -77,44 +134,17 @@ class Duty:
         return float(a.move_s_end_m[-1]) if len(a.move_s_end_m) else 0.0
 
 
-def _number(path, field, value, *, minimum=None, strict=False, integer=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise CaseError(path, field, f"must be a finite number, got {value!r}")
-    if integer and int(value) != value:
-        raise CaseError(path, field, f"must be a whole number, got {value!r}")
-    if minimum is not None and (value < minimum or (strict and value == minimum)):
-        raise CaseError(path, field, f"must be {'>' if strict else '>='} {minimum}, got {value!r}")
-    return float(value)
-
-
-def _check_keys(path, where, table, allowed):
-    if not isinstance(table, dict):
-        raise CaseError(path, where, f"must be a table, got {table!r}")
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise CaseError(path, f"{where}.{unknown[0]}" if where else unknown[0],
-                        f"unknown key (allowed: {', '.join(sorted(allowed))})")
-
-
-def _profile(path, field, pairs, *, minimum=None, strict=False):
-    """A piecewise-constant profile [[x_m, value], ...] with increasing x."""
-    if not isinstance(pairs, list) or not pairs:
-        raise CaseError(path, field, f"must be a non-empty list of [x_m, value] pairs, got {pairs!r}")
-    xs, vs = [], []
-    for i, pair in enumerate(pairs):
-        if not isinstance(pair, list) or len(pair) != 2:
-            raise CaseError(path, f"{field}[{i}]", f"must be a pair [x_m, value], got {pair!r}")
-        xs.append(_number(path, f"{field}[{i}][0]", pair[0]))
-        vs.append(_number(path, f"{field}[{i}][1]", pair[1], minimum=minimum, strict=strict))
-        if i and xs[-1] <= xs[-2]:
-            raise CaseError(path, f"{field}[{i}][0]", f"positions must increase, got {xs[-1]!r} after {xs[-2]!r}")
-    return np.array(xs), np.array(vs)
-
-
-def _wagon_type(path, field, value):
-    if value not in WAGON_TYPES:
-        raise CaseError(path, field, f"must be one of {', '.join(WAGON_TYPES)}, got {value!r}")
-    return WAGON_TYPES.index(value)
+def _check_train(path, where, row):
+    """Hauled mass and wagon count agree (module docstring)."""
+    hauled, n = row["hauled_t"], row["wagons"]
+    if hauled > 0 and n == 0:
+        raise CaseError(path, f"{where}.wagons", f"must be >= 1 when hauled_t > 0 ({hauled:g} t), got {n!r}")
+    if n > 0 and hauled == 0:
+        raise CaseError(path, f"{where}.hauled_t", f"must be > 0 t when wagons >= 1 ({n}), got {show(hauled)}")
+    lo, hi = WAGON_MASS_T
+    if n > 0 and not lo <= hauled / n <= hi:
+        raise CaseError(path, f"{where}.hauled_t", f"gives {hauled / n:g} t per wagon with wagons = {n}, outside "
+                                                   f"{lo:g}-{hi:g} t (a mass in kg or a wrong count?), got {show(hauled)}")
 
 
 def _segments_along_path(xs, vs, x0, x1, s0):
@@ -139,54 +169,36 @@ def _segments_along_path(xs, vs, x0, x1, s0):
 
 
 def load_duty(path) -> Duty:
+    """A duty file: TOML (schema ``DUTY``) or a CSV speed trace (by the suffix)."""
     path = Path(path)
-    if not path.is_file():
-        raise CaseError(path, "file", "does not exist")
     if path.suffix.lower() == ".csv":
         return _load_trace(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise CaseError(path, "file", f"is not valid TOML ({exc})") from None
-    _check_keys(path, "", data, _DUTY_KEYS)
-    for key in ("name", "track", "start", "move"):
-        if key not in data:
-            raise CaseError(path, key, "is missing")
-    track, start, moves = data["track"], data["start"], data["move"]
-    _check_keys(path, "track", track, _TRACK_KEYS)
-    _check_keys(path, "start", start, _START_KEYS)
-    for key in ("grade", "speed_limit"):
-        if key not in track:
-            raise CaseError(path, f"track.{key}", "is missing")
-    gx, gv = _profile(path, "track.grade", track["grade"])
-    lx, lv = _profile(path, "track.speed_limit", track["speed_limit"], minimum=0.0, strict=True)
+    d = DUTY.read(path, "", read_toml(path))
+    gx, gv = d["track"]["grade"]
+    lx, lv = d["track"]["speed_limit"]
     lv = lv / 3.6
-    x = _number(path, "start.position_m", start.get("position_m", 0.0))
-    start_dwell = _number(path, "start.dwell_s", start.get("dwell_s", 0.0), minimum=0.0)
-    start_wagons = _number(path, "start.wagons", start.get("wagons", 0), minimum=0.0, integer=True)
-    if "wagon_type" in start:
-        _wagon_type(path, "start.wagon_type", start["wagon_type"])
-    if not isinstance(moves, list) or not moves:
-        raise CaseError(path, "move", "must be a non-empty array of tables [[move]]")
-    for name, xs in (("track.grade", gx), ("track.speed_limit", lx)):
-        if x < xs[0]:
-            raise CaseError(path, name, f"first position {xs[0]!r} m is after the start position {x!r} m")
+    track_start = max(gx[0], lx[0])
+    on_track = (f"must lie on the track, which begins at {track_start:g} m (the later of the first track.grade "
+                f"and track.speed_limit positions)")
+    start = d["start"]
+    x = start["position_m"]
+    if x < track_start:
+        raise CaseError(path, "start.position_m", f"{on_track}, got {show(x)}")
+    _check_train(path, "start", start)
+    start_dwell = start["dwell_s"]
+    start_wagons = float(start["wagons"])
     s = 0.0
     cols = {k: [] for k in ("s_end", "x0", "dir", "cap", "dwell", "wkg", "wtype", "nw")}
     lim_off, lim_s, lim_v, grd_off, grd_s, grd_v = [0], [], [], [0], [], []
-    for i, mv in enumerate(moves):
+    for i, mv in enumerate(d["move"]):
         where = f"move[{i}]"
-        _check_keys(path, where, mv, _MOVE_KEYS)
-        if "to_m" not in mv:
-            raise CaseError(path, f"{where}.to_m", "is missing")
-        x1 = _number(path, f"{where}.to_m", mv["to_m"])
+        x1 = mv["to_m"]
         if x1 == x:
-            raise CaseError(path, f"{where}.to_m", f"equals the previous position {x!r} m (a move must move)")
-        for name, xs in (("track.grade", gx), ("track.speed_limit", lx)):
-            if x1 < xs[0]:
-                raise CaseError(path, f"{where}.to_m", f"{x1!r} m lies before the first {name} position {xs[0]!r} m")
-        cap = (_number(path, f"{where}.max_speed_kmh", mv["max_speed_kmh"], minimum=0.0, strict=True) / 3.6
-               if "max_speed_kmh" in mv else math.inf)
+            raise CaseError(path, f"{where}.to_m", f"equals the previous stop (a move must move), got {show(x1)}")
+        if x1 < track_start:
+            raise CaseError(path, f"{where}.to_m", f"{on_track}, got {show(x1)}")
+        _check_train(path, where, mv)
+        cap = mv["max_speed_kmh"] / 3.6 if mv["max_speed_kmh"] is not None else math.inf
         direction = 1.0 if x1 > x else -1.0
         ls, lvals = _segments_along_path(lx, lv, x, x1, s)
         gs, gvals = _segments_along_path(gx, gv, x, x1, s)
@@ -201,13 +213,10 @@ def load_duty(path) -> Duty:
         cols["x0"].append(x)
         cols["dir"].append(direction)
         cols["cap"].append(cap)
-        cols["dwell"].append(_number(path, f"{where}.dwell_s", mv.get("dwell_s", 0.0), minimum=0.0))
-        cols["wkg"].append(1000.0 * _number(path, f"{where}.hauled_t", mv.get("hauled_t", 0.0), minimum=0.0))
-        cols["wtype"].append(_wagon_type(path, f"{where}.wagon_type", mv.get("wagon_type", TRACE_DEFAULT_WAGON_TYPE)))
-        nw = _number(path, f"{where}.wagons", mv.get("wagons", 0), minimum=0.0, integer=True)
-        if cols["wkg"][-1] > 0 and nw == 0:
-            raise CaseError(path, f"{where}.wagons", f"must be >= 1 when hauled_t > 0, got {mv.get('wagons', 0)!r}")
-        cols["nw"].append(nw)
+        cols["dwell"].append(mv["dwell_s"])
+        cols["wkg"].append(1000.0 * mv["hauled_t"])
+        cols["wtype"].append(WAGON_TYPES.index(mv["wagon_type"]))
+        cols["nw"].append(float(mv["wagons"]))
         x = x1
     f = lambda v: np.asarray(v, dtype=np.float64)  # noqa: E731
     empty = np.zeros(0)
@@ -220,61 +229,58 @@ def load_duty(path) -> Duty:
         grd_offset=np.asarray(grd_off, dtype=np.int64), grd_s_m=f(grd_s), grd_permille=f(grd_v),
         trace_t_s=empty, trace_v_mps=empty, trace_grade_permille=empty, trace_wagon_kg=empty,
         trace_wagon_type=0)
-    name = data["name"]
-    if not isinstance(name, str) or not name:
-        raise CaseError(path, "name", f"must be a non-empty string, got {name!r}")
-    return Duty(name=name, title=str(data.get("title", name)), path=path, arrays=arrays)
+    name = d["name"]
+    return Duty(name=name, title=d["title"] if d["title"] is not None else name, path=path, arrays=arrays)
 
 
 def _load_trace(path: Path) -> Duty:
-    """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t]."""
-    with path.open(newline="") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise CaseError(path, "header", "file is empty") from None
-        allowed = {"time_s", "speed_kmh", "grade_permille", "mass_t"}
-        for h in header:
-            if h not in allowed:
-                raise CaseError(path, "header", f"unknown column {h!r} (allowed: {', '.join(sorted(allowed))})")
-        for need in ("time_s", "speed_kmh"):
-            if need not in header:
-                raise CaseError(path, "header", f"column {need!r} is missing")
-        rows = []
-        for lineno, row in enumerate(reader, start=2):
-            if not row:
-                continue
-            if len(row) != len(header):
-                raise CaseError(path, f"line {lineno}", f"has {len(row)} values, header has {len(header)}")
-            vals = []
-            for h, cell in zip(header, row):
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise CaseError(path, f"line {lineno}.{h}", f"is not a number: {cell!r}") from None
-                if not math.isfinite(v):
-                    raise CaseError(path, f"line {lineno}.{h}", f"is not finite: {cell!r}")
-                vals.append(v)
-            rows.append(vals)
+    """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t] (module docstring)."""
+    reader = csv.reader(io.StringIO(read_text(path), newline=""))
+    header = [h.strip() for h in next(reader)]
+    seen = set()
+    for h in header:
+        if h not in TRACE_COLUMNS:
+            raise CaseError(path, "header", f"unknown column {h!r} (allowed: {', '.join(TRACE_COLUMNS)})")
+        if h in seen:
+            raise CaseError(path, "header", f"column {h!r} appears twice")
+        seen.add(h)
+    for need in TRACE_REQUIRED:
+        if need not in header:
+            raise CaseError(path, "header", f"column {need!r} is missing, got {show(','.join(header))}")
+    rows, lines = [], []
+    for row in reader:
+        lineno = reader.line_num
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) != len(header):
+            raise CaseError(path, f"line {lineno}", f"has {len(row)} values, the header has {len(header)}")
+        vals = []
+        for h, cell in zip(header, row):
+            where = f"line {lineno}.{h}"
+            try:
+                v = float(cell)
+            except ValueError:
+                raise CaseError(path, where, f"is not a number: {cell!r}") from None
+            if not math.isfinite(v):
+                raise CaseError(path, where, f"is not finite: {cell!r}")
+            unit, rng = TRACE_COLUMNS[h][0], Interval(TRACE_COLUMNS[h][1])
+            if v not in rng:
+                raise CaseError(path, where, f"must be {rng.describe(unit)}, got {cell.strip()!r}")
+            if h == "time_s" and rows and not v > rows[-1][header.index("time_s")]:
+                raise CaseError(path, where, f"time must increase, got {cell.strip()!r} after "
+                                             f"{rows[-1][header.index('time_s')]:g}")
+            vals.append(v)
+        rows.append(vals)
+        lines.append(lineno)
     if len(rows) < 2:
         raise CaseError(path, "rows", f"need at least 2 samples, got {len(rows)}")
     table = np.array(rows)
     col = {h: table[:, i] for i, h in enumerate(header)}
     t = col["time_s"]
-    if np.any(np.diff(t) <= 0):
-        i = int(np.argmax(np.diff(t) <= 0)) + 3
-        raise CaseError(path, f"line {i}.time_s", f"time must increase, got {t[i - 2]!r}")
     if t[0] != 0.0:
-        raise CaseError(path, "line 2.time_s", f"the trace must start at 0 s, got {t[0]!r}")
+        raise CaseError(path, f"line {lines[0]}.time_s", f"the trace must start at 0 s, got {t[0]!r}")
     v = col["speed_kmh"]
-    if np.any(v < 0):
-        i = int(np.argmax(v < 0)) + 2
-        raise CaseError(path, f"line {i}.speed_kmh", f"must be >= 0, got {v[i - 2]!r}")
     mass = col.get("mass_t", np.zeros_like(t))
-    if np.any(mass < 0):
-        i = int(np.argmax(mass < 0)) + 2
-        raise CaseError(path, f"line {i}.mass_t", f"must be >= 0, got {mass[i - 2]!r}")
     empty = np.zeros(0)
     arrays = DutyArrays(
         kind=KIND_TRACE, start_dwell_s=0.0, start_wagons=0.0,
