@@ -3,6 +3,7 @@
 Every name carries its unit. The compiled kernel writes row ``k`` of a float64 array with these
 columns; ``sim.results.Result.series`` exposes them as a dict of numpy arrays.
 """
+import numpy as np
 
 CHANNELS = (
     "t_s",                 # time at the end of the step
@@ -50,6 +51,21 @@ CHANNELS = (
 )
 
 INDEX = {name: i for i, name in enumerate(CHANNELS)}
+
+# the block that computes each channel (index into ``sim.state.FAULT_BLOCKS``), for the not-finite guard
+_BLOCK_OF = {
+    0: ("t_s", "s_m", "x_m", "v_demand_mps", "v_limit_mps", "F_req_N", "mode", "move"),       # train control
+    1: ("v_mps", "a_mps2", "F_mech_N", "F_run_N", "F_grade_N", "mass_kg", "grade_permille"),  # vehicle
+    2: ("F_trac_N", "F_max_N", "P_wheel_W", "P_motor_el_W", "P_trac_dc_req_W", "P_trac_dc_W"),  # traction chain
+    3: ("P_aux_W", "P_aux_req_W"),                                                            # aux
+    4: ("P_batt_W", "P_batt_dis_max_W", "P_batt_ch_max_W", "U_batt_V", "I_batt_A", "soc"),   # battery
+    5: ("P_gen_req_W", "engine_on"),                                                          # energy management
+    6: ("P_eng_req_W", "P_eng_W", "n_eng_rpm", "n_eng_req_rpm", "M_eng_Nm", "fuel_rate_kgps", "fuel_kg"),  # engine
+    7: ("P_gen_dc_W", "M_gen_Nm"),                                                            # generator
+    8: ("P_res_W", "U_dc_V"),                                                                 # bus
+}
+CHANNEL_BLOCK = np.array([next(b for b, names in _BLOCK_OF.items() if name in names) for name in CHANNELS],
+                         dtype=np.int64)
 N_CHANNELS = len(CHANNELS)
 
 # integer constants for compiled code (numba cannot index a dict): CH_<name> = column

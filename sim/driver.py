@@ -19,6 +19,8 @@ from sim.duty import KIND_TRACE
 
 STANDING, ACCEL, COAST, BRAKE, CRUISE = 0, 1, 2, 3, 4
 TRACE_WAGON_KG = 40000.0  # estimate: mean mass of a hauled wagon, to count vehicles of a traced train
+STALL_S = 600.0  # a train standing this long where the control wants it to move is stalled (10 min: longer
+                 # than any start of a heavy train, shorter than a shift's patience)
 
 jit = numba.njit(cache=True)
 
@@ -42,16 +44,21 @@ def speed_limit_mps(s, m, duty, vmax):
 
 @jit
 def braking_need_mps2(s, v, m, duty):
-    """Deceleration needed now to stop at the stop of move ``m`` or to meet every lower limit ahead."""
+    """Deceleration needed now to stop at the stop of move ``m`` or to meet every lower limit ahead, and
+    whether the binding target is a stand (the stop, or a limit of zero: a closed stretch, which the train
+    must not enter by a step's overshoot either)."""
     d_stop = duty.move_s_end_m[m] - s
     need = v * v / (2.0 * max(d_stop, 1e-9))
+    to_stand = True
     cap = duty.move_cap_mps[m]
     for j in range(duty.lim_offset[m], duty.lim_offset[m + 1]):
         d = duty.lim_s_m[j] - s
         vj = min(duty.lim_v_mps[j], cap)
         if d > 0.0 and v > vj:
-            need = max(need, (v * v - vj * vj) / (2.0 * d))
-    return need
+            nj = (v * v - vj * vj) / (2.0 * d)
+            if nj > need:
+                need, to_stand = nj, vj <= 0.0
+    return need, to_stand
 
 
 @jit
@@ -68,11 +75,10 @@ def train_control(t, s, v, mode, m, duty, loco, dt):
         return a, (ACCEL if a > 0.0 else (BRAKE if a < 0.0 else CRUISE)), False, v_next
     b = loco.service_decel_mps2
     v_lim = speed_limit_mps(s, m, duty, loco.max_speed_mps)
-    need = braking_need_mps2(s, v, m, duty)
+    need, to_stand = braking_need_mps2(s, v, m, duty)
     if v > 0.0 and (need >= b or (mode == BRAKE and need > 0.02 * b)):
-        d_stop = duty.move_s_end_m[m] - s
-        if v * v / (2.0 * max(d_stop, 1e-9)) >= need * (1.0 - 1e-12):
-            return -need, BRAKE, False, v_lim  # the stop itself: exact deceleration
+        if to_stand:
+            return -need, BRAKE, False, v_lim  # a stand at a point: exact deceleration
         return -min(need, b), BRAKE, False, v_lim
     if v > v_lim:
         return max(-b, (v_lim - v) / dt), BRAKE, False, v_lim
@@ -111,14 +117,17 @@ def grade_at(t, s, m, duty):
 @jit
 def ideal_arrivals(duty, loco, dt):
     """Arrival time at every stop for the train control alone (no force or power limit): the schedule
-    against which time lost is measured. Returns an array of arrival times [s]."""
+    against which time lost is measured. Returns an array of arrival times [s]; a stop the train control
+    itself cannot reach (it stands short of it for ``STALL_S``: a speed limit of zero on the way) and
+    every stop after it get ``inf``."""
     n = duty.move_s_end_m.shape[0]
-    out = np.zeros(n)
+    out = np.full(n, np.inf)
     t = duty.start_dwell_s
     for m in range(n):
         s = duty.move_s_end_m[m - 1] if m > 0 else 0.0
         v = 0.0
         mode = ACCEL
+        standing_s = 0.0
         while True:
             a, mode, coast, vl = train_control(t, s, v, mode, m, duty, loco, dt)
             if coast:
@@ -133,8 +142,9 @@ def ideal_arrivals(duty, loco, dt):
             t += dt
             if v <= 0.0 and duty.move_s_end_m[m] - s <= 1e-6:
                 break
-            if t > 1e7:
-                break
+            standing_s = standing_s + dt if v <= 0.0 else 0.0
+            if standing_s > STALL_S:
+                return out
         out[m] = t
         t += duty.move_dwell_s[m]
     return out

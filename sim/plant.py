@@ -39,7 +39,7 @@ from sim import generator as gen_eq
 from sim import motor as mot_eq
 from sim import vehicle as veh_eq
 from sim.channels import *  # noqa: F401,F403  (CH_* column constants)
-from sim.driver import BRAKE, STANDING, grade_at, train_control, train_of_move
+from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
 from sim.state import *  # noqa: F401,F403  (index constants only)
 
 jit = numba.njit(cache=True)
@@ -361,36 +361,25 @@ def plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, b
     row[CH_U_dc_V] = u_dc
 
     # ---- guards and end ---------------------------------------------------------------------------
+    first = -1
     for j in range(row.shape[0]):
         x = row[j]
         if not (math.isfinite(x) or (math.isnan(x) and not bat.present and (j == CH_U_batt_V or j == CH_soc))):
-            st[S_STATUS] = NOT_FINITE
-            st[S_FAULT] = _fault_block(j)
-            return False
-    if st[S_STALL_T] > 600.0:
+            if first < 0 or CHANNEL_BLOCK[j] < CHANNEL_BLOCK[first]:
+                first = j
+    if first < 0:  # the energy accounts, which no channel logs (a non-finite heating value, say)
+        for k in range(acc.shape[0]):
+            if not math.isfinite(acc[k]):
+                first = row.shape[0] + k
+                break
+    if first >= 0:
+        st[S_STATUS] = NOT_FINITE
+        st[S_FAULT] = first
+        return False
+    if st[S_STALL_T] > STALL_S:
         st[S_STATUS] = STALLED
         return False
     if duty_done and finished:
         st[S_STATUS] = FINISHED
         return False
     return True
-
-
-@jit
-def _fault_block(channel):
-    """Which block a non-finite channel belongs to (index into ``FAULT_BLOCKS``)."""
-    if channel <= CH_v_limit_mps:
-        return 1
-    if channel <= CH_grade_permille:
-        return 2
-    if channel <= CH_P_trac_dc_W:
-        return 3
-    if channel <= CH_P_aux_req_W:
-        return 7
-    if channel <= CH_P_res_W:
-        return 8
-    if channel <= CH_fuel_kg:
-        return 5
-    if channel <= CH_soc:
-        return 4
-    return 8

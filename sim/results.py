@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.channels import CHANNELS
+from sim.channels import CHANNEL_BLOCK, CHANNELS, INDEX
 from sim.state import (E_AUX, E_AUX_UNSERVED, E_BATT_INTERNAL, E_BATT_LOSS, E_CONV_LOSS, E_ENGINE_LOSS,
                        E_FUEL, E_GEAR_LOSS, E_GEN_LOSS, E_KINETIC, E_MECH_BRAKE, E_MOTOR_LOSS,
                        E_POTENTIAL, E_RECT_LOSS, E_RECUPERATED, E_RESISTOR, E_ROTOR_KINETIC, E_RUNNING,
@@ -68,6 +68,35 @@ class Result:
             out.append((m, float(ideal), float(real), float(real - ideal) if real >= 0 else math.inf))
         return out
 
+    def stall_reason(self) -> str:
+        """Where the train stands although the train control wants it to move, and why, from the channels of
+        the last step (always logged): a speed limit of zero, a tractive-effort limit below the train's
+        resistance (too heavy for the grade), or sources that cannot feed the traction (an empty battery
+        with the engine off, say)."""
+        row = {name: float(self.data[-1, i]) for name, i in INDEX.items()} if len(self.data) else {}
+        st = self.state
+        where = f"stalled in move {int(st[S_MOVE])} at {st[S_S]:.1f} m along the path"
+        if not row:
+            return where
+        where += f" (track position {row['x_m']:.1f} m)"
+        resist = row["F_run_N"] + row["F_grade_N"]
+        if row["v_limit_mps"] <= 0.0:
+            return f"{where}: the speed limit there is 0 km/h (the track is closed)"
+        if row["F_max_N"] <= resist:
+            return (f"{where}: too heavy for the grade: the tractive-effort limit (motors, adhesion) "
+                    f"{row['F_max_N'] / 1e3:.0f} kN is below the running resistance {row['F_run_N'] / 1e3:.0f} kN "
+                    f"plus the grade force {row['F_grade_N'] / 1e3:.0f} kN of {row['mass_kg'] / 1e3:.0f} t on "
+                    f"{row['grade_permille']:.1f} permille")
+        if row["F_trac_N"] < resist:
+            bat = self.vehicle.battery
+            battery = (f"the battery at {100 * row['soc']:.1f} % SOC may give {row['P_batt_dis_max_W'] / 1e3:.0f} kW"
+                       if bat.present else "no battery")
+            engine = (f"the engine runs and gives {row['P_gen_dc_W'] / 1e3:.0f} kW" if row["engine_on"] > 0.5
+                      else "the engine is off")
+            return (f"{where}: the sources cannot feed the traction ({battery}, {engine}); the tractive force "
+                    f"{row['F_trac_N'] / 1e3:.0f} kN is below the resistance {resist / 1e3:.0f} kN")
+        return f"{where}: the tractive effort cannot overcome the train's resistance"
+
     def energy_balance(self) -> dict:
         e = self.energy
         inputs = e[E_FUEL] + e[E_STARTER] + e[E_BATT_INTERNAL]
@@ -91,10 +120,14 @@ class Result:
         status = int(st[S_STATUS])
         why = STATUS_TEXT[status]
         if status == STALLED:
-            why = (f"stalled in move {int(st[S_MOVE])} at {st[S_S]:.1f} m along the path: the tractive effort "
-                   f"cannot overcome the train's resistance")
+            why = self.stall_reason()
         elif status == 4:
-            why = f"non-finite value in block {FAULT_BLOCKS[int(st[S_FAULT])]}"
+            ch = int(st[S_FAULT])
+            if ch < len(CHANNELS):
+                where = f"block {FAULT_BLOCKS[CHANNEL_BLOCK[ch]]} (channel {CHANNELS[ch]}"
+            else:
+                where = f"block {FAULT_BLOCKS[-1]} (account {ENERGY_NAMES[ch - len(CHANNELS)]}"
+            why = f"non-finite value in {where}, at t = {st[S_T]:.1f} s)"
         s = self.series
         fuel_kg = float(st[S_FUEL_KG])
         bat = self.vehicle.battery

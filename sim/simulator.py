@@ -16,7 +16,7 @@ import numpy as np
 
 from ems.base import KIND_SETPOINT, N_OBS
 from sim.channels import N_CHANNELS
-from sim.driver import ideal_arrivals
+from sim.driver import STALL_S, ideal_arrivals
 from sim.plant import plant_step
 from sim.results import Result
 from sim.state import (
@@ -94,6 +94,9 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
     d = duty.arrays
     ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == 0 else np.zeros(0)
     ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == 0 else d.trace_t_s[-1]
+    if not math.isfinite(ideal_end):  # a stop the train control cannot reach: the run will stall short of it
+        reached = ideal[np.isfinite(ideal)]
+        ideal_end = (reached[-1] if len(reached) else d.start_dwell_s) + 2.0 * STALL_S
     if t_limit_s is None:
         t_limit_s = 4.0 * ideal_end + 4.0 * 3600.0
     st = _initial_state(vehicle, controller)

@@ -14,9 +14,11 @@ RUNNING, FINISHED, STALLED, TIME_LIMIT, NOT_FINITE = 0, 1, 2, 3, 4
 STATUS_TEXT = {RUNNING: "running", FINISHED: "finished", STALLED: "stalled", TIME_LIMIT: "time limit",
                NOT_FINITE: "not finite"}
 
-# blocks named by the not-finite guard (S_FAULT)
-FAULT_BLOCKS = ("none", "train control", "vehicle", "traction chain", "battery", "engine", "generator",
-                "aux", "bus")
+# blocks named by the not-finite guard, in the order a step computes them (``sim.plant``), so that the
+# first block holding a non-finite channel is where the value arose; S_FAULT holds that channel (or, past
+# the channels, N_CHANNELS + the index of a non-finite energy account)
+FAULT_BLOCKS = ("train control", "vehicle", "traction chain", "aux", "battery", "energy management", "engine",
+                "generator", "bus", "energy accounting")
 
 # --- energy accumulators [J] -----------------------------------------------------------------------
 (E_FUEL, E_STARTER, E_BATT_INTERNAL, E_ENGINE_LOSS, E_ROTOR_KINETIC, E_GEN_LOSS, E_RECT_LOSS,
