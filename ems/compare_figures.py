@@ -43,60 +43,56 @@ def _rows(table, strategy):
     return out
 
 
-def fuel_bars(path, table):
-    """Fuel at the start SOC per strategy and duty; the lower bound a black line across each duty."""
+def _bars_per_duty(table, key, fmt):
+    """A figure with one group of bars per duty, one bar per strategy (the bound excepted) of ``row[key]``;
+    returns (figure, axes, the values drawn)."""
     duties = [d["duty"] for d in table["duties"]]
     strategies = [s for s in table["setup"]["strategies"] if s != "bound"]
     fig, ax = _figure((max(7.0, 1.6 * len(duties) + 3.0), 4.8))
     ax = ax[0, 0]
     x = np.arange(len(duties))
     width = 0.8 / max(len(strategies), 1)
+    drawn = []
     for k, s in enumerate(strategies):
-        vals = [np.nan if r is None else r["fuel_soc_corrected_kg"] for r in _rows(table, s)]
+        vals = [np.nan if r is None or r.get(key) is None else r[key] for r in _rows(table, s)]
         bars = ax.bar(x + (k - (len(strategies) - 1) / 2) * width, vals, width, label=s, color=COLOURS.get(s))
-        ax.bar_label(bars, labels=["" if np.isnan(v) else f"{v:.1f}" for v in vals], fontsize=6, padding=1)
+        ax.bar_label(bars, labels=["" if np.isnan(v) else fmt.format(v) for v in vals], fontsize=6, padding=1)
+        drawn += [v for v in vals if not np.isnan(v)]
+    ax.set_xticks(x, duties)
+    ax.grid(True, axis="y", alpha=0.4)
+    return fig, ax, drawn
+
+
+def fuel_bars(path, table):
+    """Fuel at the start SOC per strategy and duty; the lower bound a black line across each duty."""
+    fig, ax, _ = _bars_per_duty(table, "fuel_soc_corrected_kg", "{:.1f}")
     for i, d in enumerate(table["duties"]):
         if d["bound_kg"] is not None:
             ax.hlines(d["bound_kg"], i - 0.45, i + 0.45, color="black", lw=2.0,
                       label="lower bound" if i == 0 else None)
-    ax.set_xticks(x, duties)
     ax.set_ylabel("fuel at the start SOC [kg]")
     ax.set_title("Fuel per strategy and duty, with the lower bound")
-    ax.grid(True, axis="y", alpha=0.4)
-    _legend_below(ax, len(strategies) + 1)
+    _legend_below(ax)
     return save_figure(fig, path)
 
 
 def gap_bars(path, table):
     """Gap of every strategy to the lower bound [%] per duty."""
-    duties = [d["duty"] for d in table["duties"]]
-    strategies = [s for s in table["setup"]["strategies"] if s != "bound"]
-    fig, ax = _figure((max(7.0, 1.6 * len(duties) + 3.0), 4.8))
-    ax = ax[0, 0]
-    x = np.arange(len(duties))
-    width = 0.8 / max(len(strategies), 1)
-    for k, s in enumerate(strategies):
-        vals = [np.nan if r is None or r.get("gap_bound_pct") is None else r["gap_bound_pct"] for r in _rows(table, s)]
-        bars = ax.bar(x + (k - (len(strategies) - 1) / 2) * width, vals, width, label=s, color=COLOURS.get(s))
-        ax.bar_label(bars, labels=["" if np.isnan(v) else f"{v:.0f}" for v in vals], fontsize=6, padding=1)
-    every = [v for s in strategies for r in _rows(table, s) if r is not None and (v := r.get("gap_bound_pct")) is not None]
-    if every and min(every) > 0:  # the bound is below every run: a log scale shows 3 % and 300 % at once
+    fig, ax, drawn = _bars_per_duty(table, "gap_bound_pct", "{:.0f}")
+    if drawn and min(drawn) > 0:  # the bound is below every run: a log scale shows 3 % and 300 % at once
         ax.set_yscale("log")
         ax.yaxis.set_major_formatter(ScalarFormatter())
-        label = "gap to the lower bound [%] (log scale)"
+        ax.set_ylabel("gap to the lower bound [%] (log scale)")
     else:  # a run at or below the bound (it should not happen; the table says where)
         ax.set_yscale("symlog", linthresh=10.0)
-        label = "gap to the lower bound [%] (log above 10 %)"
-    ax.set_xticks(x, duties)
-    ax.set_ylabel(label)
+        ax.set_ylabel("gap to the lower bound [%] (log above 10 %)")
     ax.set_title("How far each strategy is from what no strategy can beat")
-    ax.grid(True, axis="y", alpha=0.4)
-    _legend_below(ax, len(strategies))
+    _legend_below(ax)
     return save_figure(fig, path)
 
 
-def _legend_below(ax, n):
-    ax.legend(fontsize=8, ncols=min(n, 7), loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
+def _legend_below(ax):
+    ax.legend(fontsize=8, ncols=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
 
 
 def soc_overlay(path, duty, series, plans):
