@@ -70,6 +70,28 @@ def test_an_empty_battery_with_the_engine_never_started_says_so(hybrid744):
     assert s["engine_starts"] == 0
 
 
+def test_a_closed_track_between_stops_stalls_in_bounded_time(loco744, tmp_path):
+    """A speed limit of 0 km/h between 300 and 400 m: the train control brakes to a stand before it and
+    cannot go on. The ideal schedule marks the stop unreachable (no endless loop), and the run stalls
+    after STALL_S of standing, short of the closed stretch, saying why."""
+    d = _duty(tmp_path, """
+[track]
+grade = [[0.0, 0.0]]
+speed_limit = [[0.0, 20.0], [300.0, 0.0], [400.0, 20.0]]
+[start]
+dwell_s = 10
+[[move]]
+to_m = 600.0
+dwell_s = 10
+""")
+    r = simulate(loco744, d, Conventional())
+    s = _assert_clean_end(r)
+    assert math.isinf(r.ideal_arrivals[0])
+    assert "the speed limit there is 0 km/h" in s["status"]
+    assert s["distance_m"] <= 300.0
+    assert s["duration_s"] < 3600.0  # stand-still detection after 600 s, not the 4-hour time limit
+
+
 def test_a_non_finite_value_is_caught_and_named(hybrid744, tmp_path):
     """A NaN cell resistance (past the loader, which would refuse it) makes the battery's current NaN at
     the first step that draws from it: the guard stops the run there and names the battery."""
