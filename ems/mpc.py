@@ -3,7 +3,8 @@
 Every ``control_dt_s`` (default 1 s; the plant steps at 0.1 s in between) the controller
 
 1. finds where the real run is in the reference run (``ems.preview.PreviewClock``) and takes the preview
-   of the demand over the horizon (default 120 s) from there;
+   of the demand over the horizon (default 120 s) from there; in a wait that has overrun the reference
+   dwell, after the standing still the clock expects first (below);
 2. solves the QP of ``ems.mpc_qp`` from the measured SOC: the generator set's power over the horizon with
    the engine's state relaxed wherever it is still free, the battery linearised along the predicted
    trajectory, and a terminal cost that prices stored energy at the best point's fuel per DC joule and
@@ -38,6 +39,19 @@ cut short (a fallback step excepted: the rule has the same minimum on-time).
 
 After the duty the engine charges to the terminal SOC at the best point and the run ends there, as the
 rules' runs do, so that all strategies are compared at the same end SOC.
+
+Overdue waits
+-------------
+When the real train stands longer than the reference dwell, its departure is unknown. The clock is held
+one control step before the reference departure, and the preview inserts the standing still that the
+clock expects (``ems.preview.expected_wait_s``: as long again as the wait has overrun so far) before the
+departure. The relaxed plan, and with it the block share, the decision to start or keep the engine and
+the block check, sees that wait; the terminal reference is the optimum's SOC at the reference time the
+horizon's end then shows (``PreviewPosition.reference_time_at``). Readiness does not wait: must-on is
+judged against the departure one control step ahead, since it may still come at any moment. (Before,
+the held clock showed the departure one step ahead for the whole wait: the next block always held the
+departure's demand, the engine ran through the wait at the best point or above, filled the battery and
+sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh and +69 % fuel.)
 
 Solver trouble
 --------------
@@ -183,12 +197,14 @@ class Mpc:
             cs[SP_SOC_CAP], cs[SP_FINISHED] = self.soc_end, float(not charging)
             return
         cs[SP_SOC_CAP] = 0.0
-        tau = self.clock.reference_time(t, float(st[S_S]), st[S_MODE] == STANDING)
-        p_trac, p_aux = self.preview.horizon_means(tau, self.edges)
-        need_lo, need_hi = self.preview.horizon_extremes(tau, self.edges)
+        pos = self.clock.position(t, float(st[S_S]), st[S_MODE] == STANDING)
+        p_trac, p_aux = self.preview.horizon_means(pos.tau_s, self.edges, pos.wait_s)
+        need_lo, need_hi = self.preview.horizon_extremes(pos.tau_s, self.edges, pos.wait_s)
+        if pos.wait_s > 0.0:  # readiness: an overdue departure may still come at any moment (no wait)
+            need_hi = self.preview.horizon_extremes(pos.tau_s, self.edges)[1]
         left = self.edges[:-1]
         committed = left < (self._commit_until - t - 1e-9) if engine_on else np.zeros(len(left), dtype=bool)
-        ref = self.soc_reference(tau + self.horizon_s)
+        ref = self.soc_reference(pos.reference_time_at(self.horizon_s))
         sol = self.qp.solve(soc, p_trac, p_aux, need_lo, committed, ref, self._warm)
         build, solve = sol.build_ms, sol.solve_ms
         if not sol.ok and self._warm is not None:  # a warm start can mislead ADMM: once more from cold
@@ -213,17 +229,17 @@ class Mpc:
         else:
             on = must or share >= (self.opts.share_stay if engine_on else self.opts.share_on)
             if on and not engine_on and not must:
-                on = self._block_fits(sol, soc, p_trac, p_aux, need_lo, tau)
+                on = self._block_fits(sol, soc, p_trac, p_aux, need_lo, ref)
             if on and not engine_on:
                 self._commit_until = t + self.block_s
             req = max(self.model.p_best_W, sol.p_gen_W[0])
         cs[SP_ON], cs[SP_REQUEST], cs[SP_FINISHED] = float(on), float(req) if on else 0.0, 0.0
 
-    def _block_fits(self, relaxed, soc, p_trac, p_aux, need_lo, tau) -> bool:
+    def _block_fits(self, relaxed, soc, p_trac, p_aux, need_lo, soc_ref_end) -> bool:
         """Whether a block started now keeps the horizon's recuperation: the QP with the block committed
-        sends no more to the braking resistor than the relaxed one (an unsolved check is a no)."""
-        sol = self.qp.solve(soc, p_trac, p_aux, need_lo, self._in_block, self.soc_reference(tau + self.horizon_s),
-                            relaxed.x)
+        (same preview, same terminal reference ``soc_ref_end``) sends no more to the braking resistor than
+        the relaxed one (an unsolved check is a no)."""
+        sol = self.qp.solve(soc, p_trac, p_aux, need_lo, self._in_block, soc_ref_end, relaxed.x)
         self.log.qp_ms[-1] += sol.build_ms + sol.solve_ms
         if not sol.ok:
             return False
