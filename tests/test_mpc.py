@@ -151,6 +151,71 @@ def test_preview_clock_follows_the_train_not_the_wall_clock(hybrid744):
     assert at_stop == pytest.approx(d.arrivals_s[0], abs=1e-9)
 
 
+def test_overdue_wait_defers_the_departure_in_the_preview(hybrid744):
+    """A train that stands longer than the reference dwell: the clock is held one control step before the
+    departure and expects as much standing again as the wait has overrun; the preview is standing for that
+    long (no traction, the stop's aux demand), then the reference from the held time, and the horizon's
+    end maps to the reference time after the wait. An unplanned stop is overdue from its first moment."""
+    from ems.demand import reference_demand
+    from ems.mpc_qp import horizon_edges
+    from ems.preview import DemandPreview, PreviewClock, expected_wait_s
+    d = reference_demand(hybrid744, load_duty(CASES / "duties" / "duty5.toml"))
+    clock, preview = PreviewClock(d, hold_s=1.0), DemandPreview(d)
+    held = d.departures_s[0] - 1.0
+    assert clock.position(0.0, 0.0, True).wait_s == 0.0
+    assert clock.position(held - 5.0, 0.0, True) == (pytest.approx(held - 5.0), 0.0)  # not overdue yet
+    pos = clock.position(held + 100.0, 0.0, True)
+    assert pos.tau_s == pytest.approx(held) and pos.wait_s == pytest.approx(expected_wait_s(100.0)) == 100.0
+    assert pos.reference_time_at(120.0) == pytest.approx(held + 20.0)
+    assert pos.reference_time_at(50.0) == pytest.approx(held)
+    edges = horizon_edges(120.0, 1.0, 30.0, 10.0)
+    trac, aux = preview.horizon_means(pos.tau_s, edges, pos.wait_s)
+    lo, hi = preview.horizon_extremes(pos.tau_s, edges, pos.wait_s)
+    waiting = edges[1:] <= 100.0
+    stand_aux = preview.standing_aux_W(held)
+    # 1e-6 W: exact energies of a constant power, differenced in double precision
+    assert np.allclose(trac[waiting], 0.0, atol=1e-6) and np.allclose(aux[waiting], stand_aux, atol=1e-6)
+    assert np.all(lo[waiting] == stand_aux) and np.all(hi[waiting] == stand_aux)
+    # after the wait the preview is the reference from the held time: the departure's traction, 100 s later
+    # (1e-6 relative: the same cumulative energies interpolated at the same reference times)
+    after = edges[:-1] >= 100.0
+    ref_trac, ref_aux = preview.horizon_means(held, edges[edges >= 100.0] - 100.0)
+    assert np.allclose(trac[after], ref_trac, rtol=1e-6, atol=1e-6)
+    assert np.allclose(aux[after], ref_aux, rtol=1e-6, atol=1e-6)
+    assert trac[after].max() > 100e3  # the departure is in the horizon, after the wait
+    # without the wait (what readiness is judged on) the departure is one control step ahead
+    assert preview.horizon_extremes(pos.tau_s, edges)[1][1:5].max() > 100e3
+    # an unplanned stop halfway along the longest movement: the place is held and the wait grows from zero
+    j = int(np.argmax(d.arrivals_s - d.departures_s))
+    s_mid = d.s_m[int(0.5 * (d.departures_s[j] + d.arrivals_s[j]))]
+    clock.position(1e5, s_mid, False)
+    assert clock.position(1e5 + 1.0, s_mid, True).wait_s == 0.0
+    assert clock.position(1e5 + 61.0, s_mid, True).wait_s == pytest.approx(60.0)
+
+
+def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
+    """Duty 8 with every dwell 50 % longer, the MPC previewing the duty as planned: it stays below both
+    rules (SOC-corrected, as in benchmarks/mpc_speed.py) with no fallback, and keeps its engine from
+    charging through the overdue waits for a departure that does not come. Resistor energy under 1 kWh: the
+    duty as planned sends 0.04 kWh there (braking beyond the charge limit); a held clock that keeps showing
+    the departure one step ahead sent 42 kWh (the battery full, the engine still at its best point)."""
+    from ems.dp import soc_correction_kg
+    from ems.rules import make_controller
+    from sim.perturbations import longer_dwells
+    plan = plans["duty8"][0]
+    planned = load_duty(CASES / "duties" / "duty8.toml")
+    duty = longer_dwells(planned)
+    mpc = mpc_for(hybrid744, planned, plan=plan)
+    result = simulate(hybrid744, duty, mpc)
+    rep = mpc_report(hybrid744, result, mpc)
+    assert result.completed and rep["mpc_fallbacks"] == 0
+    assert result.summary()["resistor_kWh"] < 1.0
+    for name in ("diesel-preferred", "battery-preferred"):
+        s = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
+        rule_kg = s["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - s["soc_end"])
+        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
+
+
 def test_perturbations_change_only_what_they_say(hybrid744):
     """+20 % hauled mass, +50 % dwells, and an unplanned stop that splits the longest movement in two
     halves of the same length; the perturbed duties still run to the end with a rule."""
