@@ -51,7 +51,8 @@ horizon's end then shows (``PreviewPosition.reference_time_at``). Readiness does
 judged against the departure one control step ahead, since it may still come at any moment. (Before,
 the held clock showed the departure one step ahead for the whole wait: the next block always held the
 departure's demand, the engine ran through the wait at the best point or above, filled the battery and
-sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh and +69 % fuel.)
+sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh, and 24.5 kg of
+fuel against the battery-preferred rule's 16.3 kg; with the wait, 15.4 kg.)
 
 Solver trouble
 --------------

@@ -22,14 +22,17 @@ A held clock alone would show the departure ``hold_s`` ahead for as long as the 
 that plans on that preview keeps preparing for a departure that does not come: on duty 8 with the dwells
 50 % longer the MPC kept its engine running through each 300-s overdue wait before the heavy draws (the
 next block, seen through the held clock, always held the draw), filled the battery to 100 % and sent
-42 kWh to the braking resistor (0.04 kWh on the duty as planned), +69 % fuel. So the clock also says how
+42 kWh to the braking resistor (0.04 kWh on the duty as planned): 24.5 kg of fuel against 16.3 kg for
+the battery-preferred rule on the same duty (15.4 kg with the wait below). So the clock also says how
 much longer the train is expected to stand (``PreviewPosition.wait_s``): a wait that has overrun the
 reference (``overdue_s``: the time stood since the clock was held; at an unplanned stop, since the
 train stopped) is expected to overrun by as much again (``expected_wait_s``: the median of a duration of
 unknown scale that has lasted that long, the "Copernican" estimate). With no delay yet the plan's
 departure is ``hold_s`` ahead, as before; the longer the delay, the further ahead the departure is
 expected. The preview inserts that wait, standing at the reference's aux demand at the held time, before
-the reference continues (``DemandPreview``, argument ``wait_s``).
+the reference continues (``DemandPreview``, argument ``wait_s``). (Not an unbounded wait: a departure
+that is a little late is still prepared for as planned. Readiness for a departure that may come at any
+moment is the controller's own check on the preview without the wait, see ``ems.mpc``.)
 
 ``horizon_means`` gives the mean traction and aux demand of the reference run over the intervals of a
 horizon starting at a reference time, as exact energy means (cumulative energy interpolated at the
