@@ -24,7 +24,6 @@ model would read the map above its last row (no overspeed band is modelled).
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import NamedTuple
@@ -38,7 +37,8 @@ from sim.errors import CaseError
 from sim.params import (AuxParams, BatteryParams, BrakeParams, EngineParams, GeneratorParams,
                         LocoParams, MotorParams, Vehicle, WagonTypes)
 from sim.schema import (ABSENT, DEFAULTS, EFFICIENCY, FRACTION, NONNEGATIVE, POSITIVE, Int, Num, Numbers,
-                        Table, Text, read_text, read_toml, referenced_file, show)
+                        Table, Text, csv_rows, parse_number, read_text, read_toml,
+                        referenced_file, show)
 
 RPM = math.pi / 30.0
 
@@ -203,7 +203,10 @@ def read_bsfc_map(path, *, lhv_MJ_per_kg=None):
              if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise CaseError(path, "file", "has only comments: no header rpm,maxtrq_Nm,<torques>")
-    rows = [(n, [c.strip() for c in next(csv.reader([line]))]) for n, line in lines]
+    rows = []
+    for n, line in lines:
+        for _, cells in csv_rows(path, line, first_line=n):
+            rows.append((n, [c.strip() for c in cells]))
     n0, header = rows[0]
     if header[:2] != ["rpm", "maxtrq_Nm"] or len(header) < 4:
         raise CaseError(path, f"line {n0}", "the header must be rpm,maxtrq_Nm,<at least 2 torques [N m]>, "
@@ -212,7 +215,7 @@ def read_bsfc_map(path, *, lhv_MJ_per_kg=None):
     for h in header[2:]:
         where = f"line {n0}.torque {h!r}"
         try:
-            t = float(h)
+            t = parse_number(h)
         except ValueError:
             raise CaseError(path, where, f"must be a torque [N m], got {h!r}") from None
         if not (math.isfinite(t) and t > 0):
@@ -233,7 +236,7 @@ def read_bsfc_map(path, *, lhv_MJ_per_kg=None):
         vals = []
         for name, cell in zip(names, row):
             try:
-                vals.append(float(cell))
+                vals.append(parse_number(cell))
             except ValueError:
                 raise CaseError(path, f"line {n}.{name}", f"is not a number: {cell!r}") from None
         r, mt, b = vals[0], vals[1], np.array(vals[2:])

@@ -31,8 +31,6 @@ at least 2 rows; time starts at 0 s and increases strictly, speed and mass are >
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +40,7 @@ import numpy as np
 
 from sim.errors import CaseError
 from sim.schema import (ABSENT, NONNEGATIVE, POSITIVE, Choice, Int, Interval, Num, Profile, Table, Tables, Text,
-                        read_text, read_toml, show)
+                        csv_rows, parse_number, read_text, read_toml, show)
 
 KIND_DISTANCE = 0
 KIND_TRACE = 1
@@ -57,7 +55,7 @@ GRADE_WHY = "steeper than any adhesion railway; a larger number is a unit slip"
 
 
 def _train_fields(type_default):
-    return [Num("hauled_t", "t", NONNEGATIVE, default=0.0), Int("wagons", "[0, inf)", default=0),
+    return [Num("hauled_t", "t", NONNEGATIVE, default=0.0), Int("wagons", "[0, 10000]", default=0),
             Choice("wagon_type", WAGON_TYPES, default=type_default)]
 
 
@@ -235,8 +233,8 @@ def load_duty(path) -> Duty:
 
 def _load_trace(path: Path) -> Duty:
     """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t] (module docstring)."""
-    reader = csv.reader(io.StringIO(read_text(path), newline=""))
-    header = [h.strip() for h in next(reader)]
+    records = csv_rows(path, read_text(path))
+    header = [h.strip() for h in next(records)[1]]
     seen = set()
     for h in header:
         if h not in TRACE_COLUMNS:
@@ -248,8 +246,7 @@ def _load_trace(path: Path) -> Duty:
         if need not in header:
             raise CaseError(path, "header", f"column {need!r} is missing, got {show(','.join(header))}")
     rows, lines = [], []
-    for row in reader:
-        lineno = reader.line_num
+    for lineno, row in records:
         if not row or not "".join(row).strip():
             continue
         if len(row) != len(header):
@@ -258,7 +255,7 @@ def _load_trace(path: Path) -> Duty:
         for h, cell in zip(header, row):
             where = f"line {lineno}.{h}"
             try:
-                v = float(cell)
+                v = parse_number(cell)
             except ValueError:
                 raise CaseError(path, where, f"is not a number: {cell!r}") from None
             if not math.isfinite(v):
@@ -278,7 +275,7 @@ def _load_trace(path: Path) -> Duty:
     col = {h: table[:, i] for i, h in enumerate(header)}
     t = col["time_s"]
     if t[0] != 0.0:
-        raise CaseError(path, f"line {lines[0]}.time_s", f"the trace must start at 0 s, got {t[0]!r}")
+        raise CaseError(path, f"line {lines[0]}.time_s", f"the trace must start at 0 s, got {show(t[0])}")
     v = col["speed_kmh"]
     mass = col.get("mass_t", np.zeros_like(t))
     empty = np.zeros(0)

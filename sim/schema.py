@@ -19,8 +19,11 @@ the referring field.
 """
 from __future__ import annotations
 
+import csv
 import difflib
+import io
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,12 +39,36 @@ DEFAULTS = "defaults"  # default of an optional table: read as an empty table, e
 
 def show(value, limit=70):
     """The value as the message quotes it: repr, shortened to keep the message on one line."""
+    if isinstance(value, np.generic):  # a numpy scalar reads as the number it is
+        value = value.item()
     r = repr(value)
     return r if len(r) <= limit else r[:limit - 4] + " ..."
 
 
 def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_finite_number(v):
+    """A TOML integer or float that is finite as a float (TOML integers may be too large for one)."""
+    if not _is_number(v):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
+
+
+_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
+
+
+def parse_number(cell: str) -> float:
+    """A CSV cell as a number: decimal or exponent notation, ``nan`` or ``inf``, blanks around allowed.
+    Stricter than ``float`` (which also takes ``1_000`` and non-ASCII digits). ValueError otherwise."""
+    text = cell.strip()
+    if not _NUMBER.fullmatch(text):
+        raise ValueError(cell)
+    return float(text)
 
 
 class Interval:
@@ -84,7 +111,7 @@ class Num:
     why: str = ""          # where a range is not obvious from the physics: the reason for it
 
     def read(self, path, where, v):
-        if not _is_number(v) or not math.isfinite(v):
+        if not _is_finite_number(v):
             raise CaseError(path, where, f"must be a finite number{f' [{self.unit}]' if self.unit else ''}, "
                                          f"got {show(v)}")
         rng = Interval(self.range)
@@ -98,7 +125,7 @@ class Num:
 class Int:
     """A count: a TOML integer (no decimal point) in a range."""
     key: str
-    range: str = "[1, inf)"
+    range: str = "[1, 100000]"   # a count beyond 100000 is a slip (and too large for some float arithmetic)
     default: object = REQUIRED
 
     def read(self, path, where, v):
@@ -156,7 +183,7 @@ class Numbers:
             raise CaseError(path, where, f"must be a list of {n} numbers, got {show(v)}")
         rng = Interval(self.range)
         for i, x in enumerate(v):
-            if not _is_number(x) or not math.isfinite(x):
+            if not _is_finite_number(x):
                 raise CaseError(path, f"{where}[{i}]", f"must be a finite number, got {show(x)}")
             if x not in rng:
                 raise CaseError(path, f"{where}[{i}]", f"must be {rng.describe(self.unit)}, got {show(x)}")
@@ -188,12 +215,12 @@ class Profile:
             if not isinstance(pair, list) or len(pair) != 2:
                 raise CaseError(path, f"{where}[{i}]", f"must be a pair [x_m, {self.unit}], got {show(pair)}")
             x, y = pair
-            if not _is_number(x) or not math.isfinite(x):
+            if not _is_finite_number(x):
                 raise CaseError(path, f"{where}[{i}][0]", f"must be a finite number [m], got {show(x)}")
             if xs and not x > xs[-1]:
                 raise CaseError(path, f"{where}[{i}][0]",
                                 f"positions must increase, got {show(x)} after {show(xs[-1])}")
-            if not _is_number(y) or not math.isfinite(y):
+            if not _is_finite_number(y):
                 raise CaseError(path, f"{where}[{i}][1]", f"must be a finite number [{self.unit}], got {show(y)}")
             if y not in rng:
                 raise CaseError(path, f"{where}[{i}][1]", f"must be {rng.describe(self.unit)}"
@@ -299,6 +326,21 @@ def read_toml(path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(path, "file", f"is not valid TOML: {exc}") from None
+
+
+def csv_rows(path, text, first_line=1):
+    """(line number, cells) of each record of a CSV text whose first line is ``first_line`` of the file; a
+    malformed record is a CaseError of its line."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    offset = first_line - 1
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise CaseError(path, f"line {reader.line_num + offset}", f"is not valid CSV ({exc})") from None
+        yield reader.line_num + offset, row
 
 
 def referenced_file(path, where, name) -> Path:
