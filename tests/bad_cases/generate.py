@@ -1,0 +1,247 @@
+"""Writes the malformed case files of this folder and their manifest ``expected.toml``.
+
+Run from the repository root: ``python tests/bad_cases/generate.py``. Each case is a valid base file
+with ONE edit that makes it wrong; the bases are written too (``*/valid.*``) and
+``tests/test_bad_cases.py`` checks that they load, so the edit is the only fault of each file.
+
+Bases: the shipped hybrid 744 vehicle and CAT C15 engine and map (references made to point at the
+shipped files from here), a short duty and a short speed trace written below. A fault in an engine
+file is reached through a vehicle that names it (``vehicles/via_engine_<name>.toml``), a fault in a
+map through an engine that names it and a vehicle that names that engine. The manifest gives per
+case the faulty file, the file that goes on the command line and with which argument, and what the
+one-line message must hold: the field (exactly, between ``": "`` separators) and a substring with
+the offending value.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+CASES = ROOT / "cases"
+
+VEHICLE = (CASES / "vehicles" / "hybrid744.toml").read_text().replace(
+    'file = "../engines/cat_c15.toml"', 'file = "../../../cases/engines/cat_c15.toml"')
+ENGINE = (CASES / "engines" / "cat_c15.toml").read_text().replace(
+    'file = "../maps/cat_c15_bsfc_map.csv"', 'file = "../../../cases/maps/cat_c15_bsfc_map.csv"')
+MAP = (CASES / "maps" / "cat_c15_bsfc_map.csv").read_text()
+DUTY = '''# A short valid duty: the base of the malformed duties in this folder.
+name = "short"
+title = "Three moves on a yard track"
+
+[track]
+grade = [[0.0, 0.0], [400.0, 1.5]]
+speed_limit = [[0.0, 20.0], [300.0, 25.0]]
+
+[start]
+position_m = 100.0
+dwell_s = 60.0
+hauled_t = 0.0
+wagons = 0
+wagon_type = "P4"
+
+[[move]]
+to_m = 500.0
+hauled_t = 0.0
+wagons = 0
+wagon_type = "P4"
+dwell_s = 30.0
+note = "light engine to the coaches"
+
+[[move]]
+to_m = 520.0
+max_speed_kmh = 5.0
+hauled_t = 0.0
+wagons = 0
+wagon_type = "P4"
+dwell_s = 300.0
+note = "coupling approach; couple 6 coaches"
+
+[[move]]
+to_m = 150.0
+hauled_t = 270.0
+wagons = 6
+wagon_type = "P4"
+dwell_s = 60.0
+note = "draw the set into the headshunt"
+'''
+TRACE = "time_s,speed_kmh,grade_permille,mass_t\n" + "".join(
+    f"{t},{v:.2f},0.0,{m}\n" for t, v, m in
+    [(0, 0.0, 0), (1, 0.0, 0), (2, 1.26, 0), (3, 2.52, 0), (4, 3.78, 0), (5, 3.78, 270), (6, 2.52, 270),
+     (7, 1.26, 270), (8, 0.0, 270), (9, 0.0, 270)])
+
+BASES = {"vehicle": VEHICLE, "engine": ENGINE, "map": MAP, "duty": DUTY, "trace": TRACE}
+FOLDER = {"vehicle": "vehicles", "engine": "engines", "map": "maps", "duty": "duties", "trace": "duties"}
+SUFFIX = {"vehicle": ".toml", "engine": ".toml", "map": ".csv", "duty": ".toml", "trace": ".csv"}
+
+# (name, base, old text, new text (or bytes), field, expected substring)
+CASES_ = [
+    # ---- vehicle files
+    ("unknown_key_typo", "vehicle", "mass_t = 74 ", "mas_t = 74 ", "locomotive.mas_t", "did you mean 'mass_t'"),
+    ("unknown_table", "vehicle", "[brakes]", "[brake]", "brake", "did you mean 'brakes'"),
+    ("mass_as_string", "vehicle", "mass_t = 74 ", 'mass_t = "74" ', "locomotive.mass_t", "got '74'"),
+    ("mass_negative", "vehicle", "mass_t = 74 ", "mass_t = -74 ", "locomotive.mass_t", "got -74"),
+    ("mass_nan", "vehicle", "mass_t = 74 ", "mass_t = nan ", "locomotive.mass_t", "got nan"),
+    ("adhesion_above_mass", "vehicle", "adhesion_mass_t = 74 ", "adhesion_mass_t = 80 ",
+     "locomotive.adhesion_mass_t", "got 80"),
+    ("resistance_two_terms", "vehicle", "[2.5, 0.0, 0.0006]", "[2.5, 0.0006]",
+     "locomotive.resistance_N_per_kN", "got [2.5, 0.0006]"),
+    ("efficiency_above_one", "vehicle", "rated_efficiency = 0.95 ", "rated_efficiency = 1.05 ",
+     "generator.rated_efficiency", "got 1.05"),
+    ("efficiency_zero", "vehicle", "gear_efficiency = 0.975", "gear_efficiency = 0", "traction_motor.gear_efficiency",
+     "in (0, 1], got 0"),
+    ("count_as_float", "vehicle", "count = 4 ", "count = 4.0 ", "traction_motor.count", "got 4.0"),
+    ("count_as_bool", "vehicle", "count = 4 ", "count = true ", "traction_motor.count", "got True"),
+    ("motor_current_too_low", "vehicle", "rated_current_A = 485 ", "rated_current_A = 400 ",
+     "traction_motor.rated_current_A", "got 400"),
+    ("soc_max_above_one", "vehicle", "soc_max = 1.0", "soc_max = 1.2", "battery.soc_max", "got 1.2"),
+    ("soc_min_not_below_max", "vehicle", "soc_min = 0.10 ", "soc_min = 1.0 ", "battery.soc_min", "got 1.0"),
+    ("soc_initial_outside_window", "vehicle", "soc_initial = 0.95 ", "soc_initial = 0.05 ", "battery.soc_initial",
+     "got 0.05"),
+    ("ocv_soc_not_increasing", "vehicle", "[0.0, 0.1, 0.2, 0.3,", "[0.0, 0.2, 0.1, 0.3,", "battery.ocv_soc[2]",
+     "got 0.1"),
+    ("ocv_soc_not_covering_full", "vehicle", "0.8, 0.9, 1.0]", "0.8, 0.9, 0.95]", "battery.ocv_soc[8]", "got 0.95"),
+    ("ocv_lengths_differ", "vehicle", "2.42, 2.67]", "2.42]", "battery.ocv_cell_V", "got 8"),
+    ("cell_voltage_window_inverted", "vehicle", "cell_min_V = 1.5 ", "cell_min_V = 3.0 ", "battery.cell_min_V",
+     "got 3.0"),
+    ("blowers_min_above_max", "vehicle", "traction_blowers_min_kW = 2.0 ", "traction_blowers_min_kW = 20.0 ",
+     "auxiliaries.traction_blowers_min_kW", "got 20.0"),
+    ("compressor_on_above_off", "vehicle", "compressor_on_bar = 8.5 ", "compressor_on_bar = 10.5 ",
+     "auxiliaries.compressor_on_bar", "got 10.5"),
+    ("table_missing", "vehicle", VEHICLE[VEHICLE.index("[brakes]"):], "", "brakes", "is missing"),
+    ("field_missing", "vehicle", "main_reservoir_m3 = 1.0 ", "# main_reservoir_m3 = 1.0 ",
+     "auxiliaries.main_reservoir_m3", "is missing"),
+    ("name_as_number", "vehicle", 'name = "hybrid744"', "name = 744", "name", "got 744"),
+    ("engine_file_missing", "vehicle", 'file = "../../../cases/engines/cat_c15.toml"', 'file = "../engines/nope.toml"',
+     "engine.file", "'../engines/nope.toml' does not exist"),
+    ("toml_syntax", "vehicle", "mass_t = 74 ", "mass_t 74 ", "file", "is not valid TOML"),
+    ("not_utf8", "vehicle", b"Class 744", "Class \xe9 744".encode("latin-1"), "file",
+     "byte 0xe9 on line 2"),
+    ("empty", "vehicle", None, "", "file", "is empty"),
+    # ---- engine files (reached through vehicles/via_engine_<name>.toml)
+    ("rated_power_negative", "engine", "rated_power_kW = 403 ", "rated_power_kW = -403 ", "rated_power_kW",
+     "got -403"),
+    ("idle_above_rated", "engine", "idle_speed_rpm = 600 ", "idle_speed_rpm = 2200 ", "idle_speed_rpm", "got 2200"),
+    ("max_speed_beyond_map", "engine", "max_speed_rpm = 2100 ", "max_speed_rpm = 2300 ", "max_speed_rpm",
+     "got 2300"),
+    ("cylinders_fraction", "engine", "cylinders = 6 ", "cylinders = 6.5 ", "cylinders", "got 6.5"),
+    ("unknown_key", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lhp = 2.0 ", "idle_fuel_lhp",
+     "did you mean 'idle_fuel_lph'"),
+    ("friction_unknown_key", "engine", "fmep_const_bar = 0.25", "fmep_const = 0.25", "friction.fmep_const",
+     "did you mean 'fmep_const_bar'"),
+    ("friction_negative", "engine", "fmep_const_bar = 0.25", "fmep_const_bar = -0.25", "friction.fmep_const_bar",
+     "got -0.25"),
+    ("density_in_kg_per_m3", "engine", "fuel_density_kg_per_l = 0.835 ", "fuel_density_kg_per_l = 835 ",
+     "fuel_density_kg_per_l", "got 835"),
+    ("map_file_missing", "engine", 'file = "../../../cases/maps/cat_c15_bsfc_map.csv"', 'file = "../maps/nope.csv"',
+     "fuel_map.file", "'../maps/nope.csv' does not exist"),
+    ("name_missing", "engine", 'name = "CAT C15 403 kW"\n', "", "name", "is missing"),
+    # ---- BSFC maps (reached through engines/via_map_<name>.toml and vehicles/via_engine_via_map_<name>.toml)
+    ("hole_below_full_load", "map", "1300,2102.0,255.1,228.3,213.5,", "1300,2102.0,255.1,nan,213.5,",
+     "line 6.bsfc[400.0 Nm]", "got 'nan'"),
+    ("row_of_nan_below_first_column", "map",
+     "650,1996.9,364.4,332.5,312.8,304.1,299.4,297.0,294.8,294.1,293.3,293.2,292.5,291.9,291.7,291.5,291.4,nan,nan,nan",
+     "650,150.0,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan",
+     "line 4.bsfc[200.0 Nm]", "got 'nan'"),
+    ("nan_at_full_load", "map", ",194.3,194.3,194.3,194.3\n1300", ",194.3,194.3,194.3,nan\n1300",
+     "line 5.bsfc[2102.0 Nm]", "got 'nan'"),
+    ("speed_not_increasing", "map", "\n1300,2102.0,", "\n1100,2102.0,", "line 6.rpm", "got '1100'"),
+    ("torque_axis_not_increasing", "map", "200.0,400.0,600.0,", "200.0,600.0,400.0,", "line 3.torque '400.0'",
+     "got '400.0' after 600"),
+    ("short_row", "map", "\n1400,2102.0,269.5,", "\n1400,2102.0,", "line 7", "has 19 values, the header has 20"),
+    ("not_a_number", "map", "1500,2102.0,279.4,", "1500,2102.0,abc,", "line 8.bsfc[200.0 Nm]", "'abc'"),
+    ("negative_bsfc", "map", "1600,2004.0,294.1,", "1600,2004.0,-294.1,", "line 9.bsfc[200.0 Nm]", "got '-294.1'"),
+    ("efficiency_above_one", "map", "1700,1886.0,307.1,", "1700,1886.0,70.0,", "line 10.bsfc[200.0 Nm]",
+     "got '70.0'"),
+    ("full_load_beyond_torque_axis", "map", "1200,2102.0,", "1200,2200.0,", "line 5.maxtrq_Nm", "got '2200.0'"),
+    ("header_renamed", "map", "rpm,maxtrq_Nm,", "speed,maxtrq_Nm,", "line 3", "got 'speed,maxtrq_Nm,200.0"),
+    # ---- duty files
+    ("unknown_key", "duty", "dwell_s = 30.0", "dwel_s = 30.0", "move[0].dwel_s", "did you mean 'dwell_s'"),
+    ("dwell_negative", "duty", "dwell_s = 300.0", "dwell_s = -300.0", "move[1].dwell_s", "got -300.0"),
+    ("dwell_as_string", "duty", "dwell_s = 300.0", 'dwell_s = "300"', "move[1].dwell_s", "got '300'"),
+    ("profile_not_increasing", "duty", "[[0.0, 20.0], [300.0, 25.0]]", "[[300.0, 20.0], [0.0, 25.0]]",
+     "track.speed_limit[1][0]", "got 0.0 after 300.0"),
+    ("speed_limit_negative", "duty", "[300.0, 25.0]]", "[300.0, -25.0]]", "track.speed_limit[1][1]", "got -25.0"),
+    ("speed_limit_not_a_pair", "duty", "[300.0, 25.0]]", "[300.0, 25.0, 30.0]]", "track.speed_limit[1]",
+     "got [300.0, 25.0, 30.0]"),
+    ("grade_unit_slip", "duty", "[400.0, 1.5]]", "[400.0, 150.0]]", "track.grade[1][1]", "got 150.0"),
+    ("stop_before_track", "duty", "to_m = 150.0", "to_m = -50.0", "move[2].to_m", "got -50.0"),
+    ("start_before_track", "duty", "position_m = 100.0", "position_m = -10.0", "start.position_m", "got -10.0"),
+    ("move_does_not_move", "duty", "to_m = 520.0", "to_m = 500.0", "move[1].to_m", "got 500.0"),
+    ("speed_cap_zero", "duty", "max_speed_kmh = 5.0", "max_speed_kmh = 0.0", "move[1].max_speed_kmh", "got 0.0"),
+    ("wagons_without_mass", "duty", "hauled_t = 270.0", "hauled_t = 0.0", "move[2].hauled_t", "got 0.0"),
+    ("mass_without_wagons", "duty", "wagons = 6", "wagons = 0", "move[2].wagons", "got 0"),
+    ("mass_in_kg", "duty", "hauled_t = 270.0", "hauled_t = 270000.0", "move[2].hauled_t", "got 270000.0"),
+    ("wagons_as_float", "duty", "wagons = 6", "wagons = 6.0", "move[2].wagons", "got 6.0"),
+    ("wagon_type_unknown", "duty", 'wagon_type = "P4"\ndwell_s = 30.0', 'wagon_type = "X4"\ndwell_s = 30.0',
+     "move[0].wagon_type", "got 'X4'"),
+    ("start_hauled_negative", "duty", "hauled_t = 0.0\nwagons = 0\nwagon_type = \"P4\"\n\n[[move]]",
+     "hauled_t = -1.0\nwagons = 0\nwagon_type = \"P4\"\n\n[[move]]", "start.hauled_t", "got -1.0"),
+    ("note_as_number", "duty", 'note = "light engine to the coaches"', "note = 5", "move[0].note", "got 5"),
+    ("title_as_number", "duty", 'title = "Three moves on a yard track"', "title = 3", "title", "got 3"),
+    ("move_table_typo", "duty", "\n[[move]]", "\n[[moved]]", "moved", "did you mean 'move'"),
+    # ---- speed traces
+    ("negative_speed", "trace", "\n3,2.52,", "\n3,-2.52,", "line 5.speed_kmh", "got '-2.52'"),
+    ("time_not_increasing", "trace", "\n5,3.78,", "\n4,3.78,", "line 7.time_s", "got '4' after 4"),
+    ("not_starting_at_zero", "trace", "\n0,0.00,", "\n0.5,0.00,", "line 2.time_s", "got 0.5"),
+    ("unknown_column", "trace", "time_s,speed_kmh,", "time_s,speed_kph,", "header", "'speed_kph'"),
+    ("duplicate_column", "trace", "time_s,speed_kmh,grade_permille,mass_t", "time_s,grade_permille,mass_t,mass_t",
+     "header", "'mass_t' appears twice"),
+    ("speed_column_missing", "trace", "time_s,speed_kmh,grade_permille,mass_t", "time_s,grade_permille,mass_t",
+     "header", "'speed_kmh' is missing"),
+    ("not_a_number", "trace", "\n6,2.52,0.0,270", "\n6,2.52,0.0,lots", "line 8.mass_t", "'lots'"),
+    ("short_row", "trace", "\n7,1.26,0.0,270", "\n7,1.26,0.0", "line 9", "has 3 values, the header has 4"),
+    ("grade_unit_slip", "trace", "\n8,0.00,0.0,270", "\n8,0.00,150.0,270", "line 10.grade_permille",
+     "got '150.0'"),
+    ("empty", "trace", None, "", "file", "is empty"),
+]
+
+
+def toml_list(rows):
+    out = []
+    for r in rows:
+        out.append("[[case]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in r.items()))
+    return "\n".join(out)
+
+
+def main():
+    rows = []
+    for base, text in BASES.items():
+        (HERE / FOLDER[base]).mkdir(exist_ok=True)
+        (HERE / FOLDER[base] / f"valid{SUFFIX[base]}").write_text(text)
+    for name, base, old, new, field, expect in CASES_:
+        text = BASES[base]
+        if old is None:
+            data = new.encode()
+        elif isinstance(old, bytes):
+            assert text.encode().count(old) >= 1, (name, old)
+            data = text.encode().replace(old, new, 1)
+        else:
+            assert old in text, (name, old)
+            data = text.replace(old, new, 1).encode()
+        stem = f"{base}_{name}" if base == "trace" else name
+        faulty = f"{FOLDER[base]}/{stem}{SUFFIX[base]}"
+        (HERE / faulty).write_bytes(data)
+        run, arg = faulty, "--duty" if base in ("duty", "trace") else "--vehicle"
+        if base == "map":
+            engine = f"engines/via_map_{name}.toml"
+            (HERE / engine).write_text(ENGINE.replace('file = "../../../cases/maps/cat_c15_bsfc_map.csv"',
+                                                      f'file = "../{faulty}"'))
+            run = f"vehicles/via_engine_via_map_{name}.toml"
+            (HERE / run).write_text(VEHICLE.replace('file = "../../../cases/engines/cat_c15.toml"',
+                                                    f'file = "../{engine}"'))
+        elif base == "engine":
+            run = f"vehicles/via_engine_{name}.toml"
+            (HERE / run).write_text(VEHICLE.replace('file = "../../../cases/engines/cat_c15.toml"',
+                                                    f'file = "../{faulty}"'))
+        rows.append({"file": faulty, "run": run, "arg": arg, "field": field, "expect": expect})
+    header = ("# Malformed case files: one fault each (written by generate.py; do not edit by hand).\n"
+              "# file: the faulty file; run: what goes on the command line after arg;\n"
+              "# field: the dotted field the message names; expect: a substring with the offending value.\n\n")
+    (HERE / "expected.toml").write_text(header + toml_list(rows))
+    print(f"{len(rows)} bad cases")
+
+
+if __name__ == "__main__":
+    main()
