@@ -79,8 +79,11 @@ def build_parser():
     s.add_argument("--perturb", action="append", default=[], choices=["heavier", "extra-stop", "longer-dwells"],
                    help="mpc, rules: run a perturbed duty (+20 %% hauled mass, an unplanned 120 s stop, dwells "
                         "+50 %%); the MPC still previews the duty as planned (repeatable)")
+    s.add_argument("--repeat", type=_count_named("--repeat"), default=1, metavar="N",
+                   help="the duty N times in a row (a shift), the train returning to the start in between")
     s.add_argument("--dt", type=_positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
-    s.add_argument("--log-every", type=_count, default=1, help="log every N-th step (default 1)")
+    s.add_argument("--log-every", type=_count, default=1, help="log every N-th step (default 1; a long run "
+                                                                  "keeps memory in proportion to the rows logged)")
     s.add_argument("--out", help="folder for the time series (CSV) and figures")
     s.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
 
@@ -176,7 +179,12 @@ def cmd_simulate(args):
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
-    duty = load_duty(args.duty)
+    try:
+        duty = load_duty(args.duty, repeat=args.repeat)
+    except ValueError as exc:
+        if isinstance(exc, CaseError):
+            raise
+        raise UsageError(f"--repeat: {exc}") from None
     planned = duty
     try:
         for name in args.perturb:

@@ -41,6 +41,7 @@ import numpy as np
 from sim.errors import CaseError
 from sim.schema import (ABSENT, NONNEGATIVE, POSITIVE, Choice, Int, Interval, Num, Profile, Table, Tables, Text,
                         csv_rows, parse_number, read_text, read_toml, show)
+from sim.shift import repeated
 
 KIND_DISTANCE = 0
 KIND_TRACE = 1
@@ -166,12 +167,15 @@ def _segments_along_path(xs, vs, x0, x1, s0):
     return s_starts, values
 
 
-def load_duty(path) -> Duty:
-    """A duty file: TOML (schema ``DUTY``) or a CSV speed trace (by the suffix)."""
+def load_duty(path, *, repeat: int = 1) -> Duty:
+    """A duty file: TOML (schema ``DUTY``) or a CSV speed trace (by the suffix); ``repeat``: the duty done
+    that many times in a row, the train returning to the start in between (``sim.shift``)."""
     path = Path(path)
     if path.suffix.lower() == ".csv":
+        if repeat != 1:
+            raise ValueError(f"{path}: a speed trace is followed as measured; it cannot be repeated")
         return _load_trace(path)
-    d = DUTY.read(path, "", read_toml(path))
+    d = repeated(DUTY.read(path, "", read_toml(path)), repeat)
     gx, gv = d["track"]["grade"]
     lx, lv = d["track"]["speed_limit"]
     lv = lv / 3.6
