@@ -101,7 +101,8 @@ class MpcOptions:
     share_stay: float = 0.4
     tracking_pp: float = 10.0    # SOC deviation at the horizon's end that doubles the price of energy
     eps: float = 1e-5            # OSQP's absolute and relative tolerance
-    qp_max_iter: int = 4000
+    qp_max_iter: int = 10000     # OSQP iterations; 4000 left two QPs after a departure "solved inaccurate"
+                                 # on perturbed duties 5 and 6 (fallbacks), 10000 solves them; easy QPs stop early
     soc_end: float | None = None  # terminal SOC of the duty (default: the battery's start SOC)
 
 
