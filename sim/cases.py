@@ -76,6 +76,7 @@ ENGINE = Table("", [
     Num("boost_factor", "", "[1, inf)", why="peak pressure over the naturally aspirated one: 1 without a turbocharger"),
     Num("inertia_kgm2", "kg m2", POSITIVE),
     Num("idle_fuel_lph", "l/h", POSITIVE),
+    Num("mass_kg", "kg", POSITIVE, default=ABSENT),  # optional: dry + fill; ems.sweep derives the loco's mass
     Num("fuel_density_kg_per_l", "kg/l", "[0.6, 1.1]", default=0.835,
         why="liquid fuels lie in it (diesel 0.82-0.845); 835 would be kg/m3"),
     Num("fuel_lhv_MJ_per_kg", "MJ/kg", "[15, 50]", default=42.7,
@@ -141,6 +142,9 @@ VEHICLE = Table("", [
         Int("strings_in_parallel"),
         Num("cell_capacity_Ah", "Ah", POSITIVE),
         Num("cell_nominal_V", "V", POSITIVE),
+        Num("cell_mass_kg", "kg", POSITIVE, default=ABSENT),        # optional, both: ems.sweep derives the
+        Num("pack_mass_factor", "", "[1, inf)", default=ABSENT,     # pack's mass from the cells' (times this)
+            why="a pack weighs at least its cells"),
         Num("cell_resistance_mohm", "mOhm", POSITIVE),
         Num("max_discharge_C", "1/h", POSITIVE),
         Num("max_charge_C", "1/h", POSITIVE),
