@@ -124,6 +124,7 @@ def build_parser():
     r.add_argument("--dt", type=_positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
     r.add_argument("--workers", type=_count_named("--workers"), default=None, help="processes (default: all cores)")
     r.add_argument("--json", action="store_true", help="print the whole table as one JSON object")
+    _sweep_parser(sub)
     return p
 
 
@@ -426,12 +427,77 @@ def cmd_compare(args):
               f"{': ' + ', '.join(incomplete) if incomplete else ''}; wrote {args.out}/report.md and report.html")
     return 1 if incomplete else 0
 
+# ---- ems sweep (ems.sweep): the component sizing study -----------------------------------------------
+def _sweep_parser(sub):
+    w = sub.add_parser("sweep", help="sizing study: battery and engine size against fuel, rules and the bound")
+    w.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="base hybrid vehicle case (TOML)")
+    w.add_argument("--duty", nargs="+", action="extend", default=None, metavar="FILE",
+                   help="duty cases (default cases/duties/duty5.toml)")
+    w.add_argument("--set", action="append", default=[], metavar="PATH=VALUES", dest="sets",
+                   help="a swept field: PATH=start:stop:step or PATH=a,b,c (any numeric vehicle field, "
+                        "battery.capacity_kWh), or engine=FILES (a comma list or a quoted glob); repeatable")
+    w.add_argument("--strategies", default="diesel-preferred,battery-preferred",
+                   help="comma-separated (default the rules; the bound is added unless --no-bound)")
+    w.add_argument("--no-bound", action="store_true", help="do not run the lower bound")
+    w.add_argument("--executor", choices=["local", "dask"], default="local",
+                   help="local processes (default) or a Dask distributed cluster")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask: the scheduler (tcp://host:8786); without it a local Dask cluster of --workers")
+    w.add_argument("--workers", type=_count_named("--workers"), default=None, help="processes (default: all cores)")
+    w.add_argument("--out", default="reports/sweep", help="folder of results.csv, results.parquet, figures "
+                                                          "(run again to resume; default reports/sweep)")
+    w.add_argument("--dt", type=_positive("--dt"), default=0.1, help="plant step [s] (default 0.1)")
+    w.add_argument("--step", type=_positive("--step"), default=1.0, help="decision interval of the bound [s] (default 1)")
+    w.add_argument("--json", action="store_true", help="print one JSON object (the rows included)")
+
+
+def cmd_sweep(args):
+    from ems.compare import parse_strategies
+    from ems.reproduce import dumps
+    from ems.scenario import SweepError
+    from ems.sweep import sweep
+    from sim.duty import load_duty
+    try:
+        strategies = parse_strategies(args.strategies)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.scheduler and args.executor != "dask":
+        raise UsageError("--scheduler: only with --executor dask")
+    sub = round(args.step / args.dt)
+    if sub < 1 or abs(sub * args.dt - args.step) > 1e-9 * args.step:
+        raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s")
+    duties = list(dict.fromkeys(args.duty or ["cases/duties/duty5.toml"]))
+    for duty in duties:
+        load_duty(duty)
+    try:
+        res = sweep(args.vehicle, duties, args.sets, args.out, strategies=strategies, bound=not args.no_bound,
+                    dt_s=args.dt, step_s=args.step, executor=args.executor, scheduler=args.scheduler,
+                    workers=args.workers)
+    except SweepError as exc:
+        raise UsageError(str(exc)) from None
+    failed = [r for r in res["rows"] if not r.get("completed")]
+    if args.json:
+        print(dumps(res))
+        return 1 if failed else 0
+    print(f"{res['scenarios']} scenarios x {len(res['duties'])} duties x {len(res['strategies'])} strategies: "
+          f"ran {res['ran']}, {res['resumed']} already in {args.out}/results.csv ({res['wall_s']:.1f} s)")
+    from ems.sweep import totals
+    for t in totals(res["rows"]):
+        gap = t["gap_bound_pct"]
+        print(f"  {t['scenario']:<44s} {t['strategy']:<18s} {_fmt(t['fuel_kg'], ' kg', 3):>10s}"
+              f"{'' if gap is None or t['strategy'] == 'bound' else f'  {gap:+6.1f} %'}"
+              f"  {t['mass_t']:.2f} t{'  ABOVE 74 t' if t['over_mass_limit'] else ''}")
+    if res["over_mass_limit"]:
+        print(f"{len(res['over_mass_limit'])} scenarios above the 74 t limit (run and reported)")
+    print(f"{len(failed)} runs not completed; wrote {args.out}/results.parquet and {len(res.get('figures', []))} figures")
+    return 1 if failed else 0
+
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         return {"simulate": cmd_simulate, "optimize": cmd_optimize, "reproduce": cmd_reproduce,
-                "compare": cmd_compare}[args.command](args)
+                "compare": cmd_compare, "sweep": cmd_sweep}[args.command](args)
     except (CaseError, UsageError) as exc:
         sys.stderr.write(f"ems: error: {exc}\n")
         return 2
