@@ -66,7 +66,7 @@ def build_scenarios(vehicle: str, sets: list[str], out: Path) -> tuple[list[tupl
     axes = parse_sets(sets)
     base = read_toml(Path(vehicle))
     load_vehicle(vehicle)                       # the base file itself: its own errors first
-    folder = out / "scenarios"
+    folder = out.resolve() / "scenarios"      # absolute: a Dask worker's working folder may be another
     folder.mkdir(parents=True, exist_ok=True)
     scenarios = []
     for values in itertools.product(*(v for _, v in axes)):
@@ -248,7 +248,7 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
                 key = (sc.id, duty, s, float(dt_s), float(step_s))
                 meta[key] = sc
                 if key not in done:
-                    calls[key] = (task_fn, Task(setup, duty, s))
+                    calls[key] = (task_fn, Task(setup, str(Path(duty).resolve()), s))
     resumed = len(meta) - len(calls)
 
     def record(key, row):

@@ -44,6 +44,10 @@ def _lines(ax, tot, strategies, value, engines):
                 ax.plot([p[0] for p in over], [p[1] for p in over], "x", color="red", ms=9, mew=1.5)
 
 
+def _legend(ax):
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+
+
 def write_figures(rows, strategies, out) -> list[str]:
     from ems.sweep import totals
     tot = totals(rows)
@@ -54,15 +58,15 @@ def write_figures(rows, strategies, out) -> list[str]:
     written = []
     over_note = " (x: above 74 t)" if any(t["over_mass_limit"] for t in tot) else ""
 
-    fig, ax = _figure((7.5, 4.8))
+    fig, ax = _figure((10, 4.8))
     _lines(ax[0, 0], tot, strategies, "fuel_kg", engines)
     ax[0, 0].set(xlabel="installed battery energy [kWh]", ylabel="fuel at the start SOC [kg]",
                  title="Fuel against battery size" + over_note)
     ax[0, 0].grid(alpha=0.3)
-    ax[0, 0].legend(fontsize=7)
+    _legend(ax[0, 0])
     written.append(str(save_figure(fig, out / "fuel_vs_battery.png")))
 
-    fig, ax = _figure((7.5, 4.8))
+    fig, ax = _figure((10, 4.8))
     a = ax[0, 0]
     for s in strategies:
         pts = [(t["installed_kWh"], t["fuel_kg"]) for t in tot if t["strategy"] == s and t["fuel_kg"] is not None]
@@ -75,16 +79,16 @@ def write_figures(rows, strategies, out) -> list[str]:
     a.set(xlabel="installed battery energy [kWh]", ylabel="fuel at the start SOC [kg]",
           title="Pareto front: fuel against installed battery energy")
     a.grid(alpha=0.3)
-    a.legend(fontsize=7)
+    _legend(a)
     written.append(str(save_figure(fig, out / "pareto.png")))
 
     rules = [s for s in strategies if s != "bound"]
     if "bound" in strategies and rules:
-        fig, ax = _figure((7.5, 4.8))
+        fig, ax = _figure((10, 4.8))
         _lines(ax[0, 0], tot, rules, "gap_bound_pct", engines)
         ax[0, 0].set(xlabel="installed battery energy [kWh]", ylabel="gap to the lower bound [%]",
                      title="Gap of the strategies to the bound across sizes" + over_note)
         ax[0, 0].grid(alpha=0.3)
-        ax[0, 0].legend(fontsize=7)
+        _legend(ax[0, 0])
         written.append(str(save_figure(fig, out / "gap_vs_battery.png")))
     return written

@@ -129,6 +129,8 @@ def test_a_killed_cli_sweep_resumes_where_it_stopped(tmp_path):
 
     def counting(task):
         ran.append(task)
+        # absolute files: a Dask worker may run in another working folder
+        assert os.path.isabs(task.duty) and os.path.isabs(task.setup.vehicle)
         return run_scenario_task(task)
     res = sweep(VEHICLE, [DUTY], SETS, out, workers=1, task_fn=counting, **FAST)
     assert len(ran) == res["ran"] == 12 - len(done)
