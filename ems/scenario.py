@@ -224,7 +224,8 @@ def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]
 
 
 def label(assignments: dict) -> str:
-    return " ".join(f"{p}={Path(v).stem if p == ENGINE else f'{v:g}'}" for p, v in assignments.items())
+    """``battery.capacity_kWh=100 engine=cat_c15``; ``base`` without assignments."""
+    return " ".join(f"{p}={Path(v).stem if p == ENGINE else f'{v:g}'}" for p, v in assignments.items()) or "base"
 
 
 def scenario_id(text: str) -> str:

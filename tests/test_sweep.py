@@ -12,7 +12,7 @@ import tomllib
 import pytest
 
 from conftest import CASES, ROOT
-from ems.scenario import MASS_LIMIT_T, SweepError, make_scenario, parse_set, write_toml
+from ems.scenario import MASS_LIMIT_T, SweepError, label, make_scenario, parse_set, write_toml
 from ems.sweep import JOURNAL, KEY, read_journal, run_scenario_task, sweep
 
 VEHICLE = str(CASES / "vehicles" / "hybrid744.toml")
@@ -57,6 +57,7 @@ def test_values_and_the_writer():
         with pytest.raises(SweepError):
             parse_set(bad)
     assert tomllib.loads(write_toml(BASE)) == BASE
+    assert label({}) == "base"          # a sweep without --set: the base vehicle, one scenario
 
 
 # ---- the sweep: local and Dask, resume --------------------------------------------------------------
