@@ -17,7 +17,10 @@ What may be swept (``parse_set``):
   The energy actually installed (``installed_kWh``: 100 kWh asked is 6 strings, 103.5 kWh with the
   hybrid 744's strings) is what the results report and the figures plot;
 * ``engine``: engine case files (a comma list; a glob such as ``cases/engines/*.toml`` is expanded here,
-  in sorted order), each replacing the vehicle's ``[engine] file``; the vehicle's ramps and generator stay.
+  in sorted order), each replacing the vehicle's ``[engine] file``; the vehicle's ramps stay, and the
+  generator is matched to the engine (an estimate): ``generator.rated_current_A`` in proportion to the
+  engine's rated power (same voltage, speed, power factor, efficiency, so its nominal losses scale with
+  the power), unless ``--set`` gives it. The generator's mass and inertia stay as they are.
 
 Derived changes (``make_scenario``): the locomotive's mass follows its components. The battery weighs
 ``cells x cell_mass_kg x pack_mass_factor`` (fields of the vehicle's ``[battery]``) and the engine its
@@ -200,7 +203,12 @@ def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]
         _set(data, path, value)
 
     eng_name, eng_kW, eng_mass = _engine_info(engine)
-    _, _, base_eng_mass = _engine_info(base_engine)
+    _, base_kW, base_eng_mass = _engine_info(base_engine)
+    g = data["generator"]
+    if engine != base_engine and "generator.rated_current_A" not in assignments:
+        # estimate: a generator matched to the engine (same voltage, speed, efficiency): current in proportion
+        # to the engine's rated power; the 400 kW GSV 280 would otherwise pass a 970 kW engine's power
+        g["rated_current_A"] = round(g["rated_current_A"] * eng_kW / base_kW, 6)
     m_bat, m_bat0 = _battery_mass_kg(b), _battery_mass_kg(base.get("battery"))
     lo, lo0 = data["locomotive"], base["locomotive"]
     derived = None not in (m_bat, m_bat0) and (engine == base_engine or None not in (eng_mass, base_eng_mass))
@@ -215,7 +223,8 @@ def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]
                 lo["adhesion_mass_t"] = round(min(lo0["adhesion_mass_t"] + delta_t, lo["mass_t"]), 6)
     installed = (b["cells_in_series"] * b["strings_in_parallel"] * b["cell_capacity_Ah"] * b["cell_nominal_V"] / 1e3
                  if b is not None else 0.0)
-    info = {"engine_model": eng_name, "engine_kW": eng_kW,
+    gen_kW = math.sqrt(3.0) * g["rated_voltage_V"] * g["rated_current_A"] * g["power_factor"] / 1e3  # eq. 28
+    info = {"engine_model": eng_name, "engine_kW": eng_kW, "generator_kW": round(gen_kW, 3),
             "installed_kWh": round(installed, 6), "strings_in_parallel": b["strings_in_parallel"] if b is not None else 0,
             "battery_mass_t": None if m_bat is None else round(m_bat / 1e3, 6),
             "mass_t": float(lo["mass_t"]), "adhesion_mass_t": float(lo["adhesion_mass_t"]),

@@ -40,7 +40,7 @@ from ems.scenario import ENGINE, SweepError, label, make_scenario, parse_sets, s
 
 DEFAULT_STRATEGIES = RULES
 KEY = ("scenario_id", "duty", "strategy", "dt_s", "step_s")
-INFO = ("scenario", "engine_model", "engine_kW", "installed_kWh", "strings_in_parallel", "battery_mass_t",
+INFO = ("scenario", "engine_model", "engine_kW", "generator_kW", "installed_kWh", "strings_in_parallel", "battery_mass_t",
         "mass_t", "adhesion_mass_t", "mass_derived", "over_mass_limit")
 RESULT = ("completed", "status", "fuel_kg", "fuel_soc_corrected_kg", "soc_end", "duration_min", "engine_starts",
           "engine_on_min", "idle_min", "time_lost_s", "compute_s")

@@ -30,7 +30,8 @@ def _results(rows):
 # ---- scenarios ------------------------------------------------------------------------------------
 
 def test_capacity_is_met_by_whole_strings_and_the_mass_follows_the_components():
-    _, info = make_scenario(VEHICLE, BASE, {})
+    _, info0 = make_scenario(VEHICLE, BASE, {})
+    info = info0
     assert info["strings_in_parallel"] == 12 and info["mass_t"] == 74 and not info["over_mass_limit"]
     string_kWh = 326 * 23 * 2.3 / 1e3
     data, info = make_scenario(VEHICLE, BASE, {"battery.capacity_kWh": 100.0})
@@ -41,6 +42,7 @@ def test_capacity_is_met_by_whole_strings_and_the_mass_follows_the_components():
     td242 = str(CASES / "engines" / "tedom_td242.toml")
     _, small = make_scenario(VEHICLE, BASE, {"engine": td242})
     assert small["mass_t"] == pytest.approx(74 - (2178 - 1026.5) / 1e3) and small["engine_kW"] == 242
+    assert small["generator_kW"] == pytest.approx(info0["generator_kW"] * 242 / 403, rel=1e-5)  # matched to the engine
     _, big = make_scenario(VEHICLE, BASE, {"battery.capacity_kWh": 400.0})
     assert big["mass_t"] > MASS_LIMIT_T and big["over_mass_limit"]
     data, info = make_scenario(VEHICLE, BASE, {"battery.capacity_kWh": 400.0, "locomotive.mass_t": 70.0})
