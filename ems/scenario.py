@@ -36,10 +36,11 @@ import copy
 import difflib
 import glob
 import hashlib
-import json
 import math
 import tomllib
 from pathlib import Path
+
+import tomli_w
 
 from sim.cases import VEHICLE
 from sim.schema import Int, Num, Table
@@ -241,37 +242,6 @@ def scenario_id(text: str) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
-# ---- a small TOML writer (the case files' subset: strings, numbers, booleans, lists, tables) ----------
-
-def _value(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)   # a JSON string is a TOML basic string (BMP characters)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
-def _key(k):
-    return k if k.replace("_", "").replace("-", "").isalnum() and k.isascii() else json.dumps(k)
-
-
 def write_toml(data: dict) -> str:
-    """TOML text of ``data`` (scalars first, then each sub-table as ``[a.b]``)."""
-    lines = []
-
-    def table(d, where):
-        scalars = {k: v for k, v in d.items() if not isinstance(v, dict)}
-        subs = {k: v for k, v in d.items() if isinstance(v, dict)}
-        if where and (scalars or not subs):
-            lines.append(f"\n[{'.'.join(_key(w) for w in where)}]")
-        lines.extend(f"{_key(k)} = {_value(v)}" for k, v in scalars.items())
-        for k, v in subs.items():
-            table(v, where + [k])
-    table(data, [])
-    return "\n".join(lines).lstrip("\n") + "\n"
+    """TOML text of a case table (``tomli_w``, the writer that matches ``tomllib``)."""
+    return tomli_w.dumps(data)

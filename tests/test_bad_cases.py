@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -117,40 +118,7 @@ def test_a_closed_stretch_loads_and_the_track_has_no_end(tmp_path):
 
 # ---- property tests --------------------------------------------------------------------------------
 
-def dump_toml(data: dict) -> str:
-    """A TOML writer for the shapes of the case files: top-level values, tables, arrays of tables; any
-    other dict or list (a mutation's wrong type) inline."""
-    def key(k):
-        return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else value(k)
-
-    def value(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-        if isinstance(v, str):
-            out = "".join("\\" + c if c in '"\\' else f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
-                          for c in v)
-            return f'"{out}"'
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + "}"
-        raise TypeError(v)
-
-    def is_tables(v):
-        return isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
-
-    lines = [f"{key(k)} = {value(v)}" for k, v in data.items() if not isinstance(v, dict) and not is_tables(v)]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines += ["", f"[{key(k)}]"] + [f"{key(a)} = {value(b)}" for a, b in v.items()]
-        elif is_tables(v):
-            for t in v:
-                lines += ["", f"[[{key(k)}]]"] + [f"{key(a)} = {value(b)}" for a, b in t.items()]
-    return "\n".join(lines) + "\n"
+dump_toml = tomli_w.dumps  # the mutants are written with the writer that matches tomllib
 
 
 DUTY5 = tomllib.loads((CASES / "duties" / "duty5.toml").read_text())
