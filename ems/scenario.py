@@ -16,6 +16,9 @@ What may be swept (``parse_set``):
   cell_nominal_V))`` (at least 1), the string voltage, the cell and so the C-rates staying as they are.
   The energy actually installed (``installed_kWh``: 100 kWh asked is 6 strings, 103.5 kWh with the
   hybrid 744's strings) is what the results report and the figures plot;
+* any numeric field of the engine file, as ``engine_file.<field>`` (``engine_file.idle_fuel_lph``,
+  ``engine_file.friction.fmep_const_bar``, ...): the scenario's engine file is the vehicle's (or the swapped
+  one) with that field changed, written beside the scenario's vehicle file (``make_scenario`` returns it);
 * ``engine``: engine case files (a comma list; a glob such as ``cases/engines/*.toml`` is expanded here,
   in sorted order), each replacing the vehicle's ``[engine] file``; the vehicle's ramps stay, and the
   generator is matched to the engine (an estimate): ``generator.rated_current_A`` in proportion to the
@@ -42,12 +45,14 @@ from pathlib import Path
 
 import tomli_w
 
+from sim.cases import ENGINE as ENGINE_SCHEMA
 from sim.cases import VEHICLE
 from sim.schema import Int, Num, Table
 
 MASS_LIMIT_T = 74.0          # paper: the 744's nominal weight, 74 t (four axles: 18.5 t axle load)
 CAPACITY = "battery.capacity_kWh"
 ENGINE = "engine"
+ENGINE_FILE = "engine_file."   # prefix of a field of the engine file
 
 
 class SweepError(ValueError):
@@ -69,6 +74,7 @@ def numeric_fields(table: Table = VEHICLE, where="") -> dict:
 
 
 FIELDS = numeric_fields()
+ENGINE_FIELDS = {ENGINE_FILE + k: f for k, f in numeric_fields(ENGINE_SCHEMA).items()}
 
 
 def _values(path, spec, integer):
@@ -130,11 +136,14 @@ def parse_set(text: str) -> tuple[str, list]:
         return path, _engine_files(spec)
     if path == CAPACITY:
         return path, _values(path, spec, integer=False)
-    if path in FIELDS:
-        return path, _values(path, spec, integer=isinstance(FIELDS[path], Int))
-    known = [CAPACITY, ENGINE] + list(FIELDS)
+    if path in FIELDS or path in ENGINE_FIELDS:
+        field = FIELDS.get(path) or ENGINE_FIELDS[path]
+        return path, _values(path, spec, integer=isinstance(field, Int))
+    known = [CAPACITY, ENGINE] + list(FIELDS) + list(ENGINE_FIELDS)
     near = difflib.get_close_matches(path, known, n=1)
-    hint = f"; did you mean {near[0]!r}?" if near else " (a numeric field of the vehicle file, battery.capacity_kWh or engine)"
+    hint = (f"; did you mean {near[0]!r}?" if near else
+            " (a numeric field of the vehicle file, engine_file.<a field of the engine file>, battery.capacity_kWh "
+            "or engine)")
     raise SweepError(f"--set {path!r}: not a field that can be swept{hint}")
 
 
@@ -179,9 +188,25 @@ def _get(data, path):
     return t
 
 
+def engine_scenario(engine_file, assignments: dict) -> dict | None:
+    """The engine file's data with the ``engine_file.*`` assignments applied and its map named by absolute
+    path (to be written elsewhere), or None without such assignments."""
+    changes = {p[len(ENGINE_FILE):]: v for p, v in assignments.items() if p.startswith(ENGINE_FILE)}
+    if not changes:
+        return None
+    engine_file = Path(engine_file)
+    data = tomllib.loads(engine_file.read_text())
+    data["fuel_map"]["file"] = str((engine_file.parent / data["fuel_map"]["file"]).resolve())
+    for path, value in changes.items():
+        _set(data, path, value)
+    return data
+
+
 def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]:
     """The scenario's vehicle data (to write) and what the results report of it (installed energy,
-    engine, masses). ``base``: the base vehicle file as parsed TOML; ``assignments``: path -> value."""
+    engine, masses). ``base``: the base vehicle file as parsed TOML; ``assignments``: path -> value. With
+    ``engine_file.*`` assignments the vehicle's ``engine.file`` is left for the caller to point at the
+    file of ``engine_scenario``."""
     base_file = Path(base_file)
     data = copy.deepcopy(base)
     base_engine = str((base_file.parent / base["engine"]["file"]).resolve())
@@ -189,7 +214,7 @@ def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]
     data["engine"]["file"] = engine
     b = data.get("battery")
     for path, value in assignments.items():
-        if path == ENGINE:
+        if path == ENGINE or path.startswith(ENGINE_FILE):
             continue
         if path == CAPACITY:
             if b is None:

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ems.compare import RULES, STRATEGIES, Setup, Task, gap_pct, run_task
-from ems.scenario import ENGINE, SweepError, label, make_scenario, parse_sets, scenario_id, write_toml
+from ems.scenario import (ENGINE, SweepError, engine_scenario, label, make_scenario, parse_sets, scenario_id,
+                          write_toml)
 
 DEFAULT_STRATEGIES = RULES
 KEY = ("scenario_id", "duty", "strategy", "dt_s", "step_s")
@@ -73,16 +74,27 @@ def build_scenarios(vehicle: str, sets: list[str], out: Path) -> tuple[list[tupl
         assignments = dict(zip((p for p, _ in axes), values))
         data, info = make_scenario(vehicle, base, assignments)
         data["name"] = f"{base['name']} [{label(assignments)}]" if assignments else base["name"]
+        engine = engine_scenario(data["engine"]["file"], assignments)
+        if engine is not None:  # an engine file with changed fields, beside the vehicle file naming it
+            engine_text = write_toml(engine)
+            engine_path = folder / f"engine_{scenario_id(engine_text)}.toml"
+            _write_once(engine_path, engine_text)
+            data["engine"]["file"] = str(engine_path)
         text = write_toml(data)
         sid = scenario_id(text)
         path = folder / f"{sid}.toml"
-        if not path.exists() or path.read_text() != text:
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(text)
-            os.replace(tmp, path)
+        _write_once(path, text)
         load_vehicle(path)                      # every check of the one loader (a CaseError names the file)
         scenarios.append(Scenario(sid, str(path), assignments, {"scenario": label(assignments), **info}))
     return axes, scenarios
+
+
+def _write_once(path: Path, text: str):
+    """Write ``text`` to ``path`` unless it holds it already (atomically: a resumed sweep never reads half)."""
+    if not path.exists() or path.read_text() != text:
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
 
 
 def columns(axes) -> list[str]:

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -47,6 +48,24 @@ def test_capacity_is_met_by_whole_strings_and_the_mass_follows_the_components():
     assert big["mass_t"] > MASS_LIMIT_T and big["over_mass_limit"]
     data, info = make_scenario(VEHICLE, BASE, {"battery.capacity_kWh": 400.0, "locomotive.mass_t": 70.0})
     assert info["mass_t"] == 70.0                    # a mass set by --set is taken as given
+
+
+def test_a_field_of_the_engine_file_is_swept_through_an_engine_file_of_the_scenario(tmp_path):
+    """``engine_file.idle_fuel_lph=1,4``: each scenario's vehicle names its own engine file, the base engine's
+    with that one field changed; the loaded engines' idle fuel (the zero-torque column at idle speed)
+    differs by the factor of 4, everything else of the vehicle the same."""
+    from ems.sweep import build_scenarios
+    from sim.cases import load_vehicle
+    axes, scenarios = build_scenarios(VEHICLE, ["engine_file.idle_fuel_lph=1,4"], tmp_path)
+    assert [s.assignments for s in scenarios] == [{"engine_file.idle_fuel_lph": 1.0}, {"engine_file.idle_fuel_lph": 4.0}]
+    engines = [tomllib.loads(Path(tomllib.loads(Path(s.file).read_text())["engine"]["file"]).read_text())
+               for s in scenarios]
+    assert [e["idle_fuel_lph"] for e in engines] == [1.0, 4.0] and engines[0]["name"] == "CAT C15 403 kW"
+    a, b = (load_vehicle(s.file) for s in scenarios)
+    assert b.engine.fuel_rate_kgps[0, 0] == pytest.approx(4.0 * a.engine.fuel_rate_kgps[0, 0], rel=1e-12)
+    assert a.loco.mass_kg == b.loco.mass_kg and a.battery.capacity_Wh == b.battery.capacity_Wh
+    with pytest.raises(SweepError, match="did you mean 'engine_file.idle_fuel_lph'"):
+        parse_set("engine_file.idle_fuel_lp=1")
 
 
 def test_values_and_the_writer():
