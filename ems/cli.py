@@ -382,6 +382,15 @@ def cmd_reproduce(args):
     return 0 if all(r["completed"] for r in table["runs"]) else 1
 
 
+def _check_step(args):
+    """--step must be a whole number of plant steps (--dt): the optimisers' intervals are made of them."""
+    from ems.demand import steps_per_interval
+    try:
+        steps_per_interval(args.step, args.dt)
+    except ValueError:
+        raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s") from None
+
+
 def cmd_compare(args):
     from ems.compare import ON_BASELINE, Setup, compare, parse_strategies
     from ems.compare_report import results_object, write_outputs
@@ -402,9 +411,7 @@ def cmd_compare(args):
                              f"(the diesel goes in --baseline)")
     if any(s in ON_BASELINE for s in strategies):
         load_vehicle(args.baseline)
-    sub = round(args.step / args.dt)
-    if sub < 1 or abs(sub * args.dt - args.step) > 1e-9 * args.step:
-        raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s")
+    _check_step(args)
     setup = Setup(args.vehicle, args.baseline, dt_s=args.dt, step_s=args.step)
     table = compare(setup, duties, strategies, workers=args.workers)
     write_outputs(table, Path(args.out))
@@ -463,9 +470,7 @@ def cmd_sweep(args):
         raise UsageError(str(exc)) from None
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler: only with --executor dask")
-    sub = round(args.step / args.dt)
-    if sub < 1 or abs(sub * args.dt - args.step) > 1e-9 * args.step:
-        raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s")
+    _check_step(args)
     duties = list(dict.fromkeys(args.duty or ["cases/duties/duty5.toml"]))
     for duty in duties:
         load_duty(duty)

@@ -62,6 +62,14 @@ def engine_aux_W(vehicle, engine_on, p_mech_W):
             - f(1.0, 0.0, 0.0, eng.rated_power_W, zeros, rated, zeros, aux))
 
 
+def steps_per_interval(dt_s: float, sim_dt_s: float) -> int:
+    """Simulator steps in one interval of ``dt_s`` [s]; a ValueError unless it is a whole number of them."""
+    sub = int(round(dt_s / sim_dt_s))
+    if sub < 1 or abs(sub * sim_dt_s - dt_s) > 1e-9 * dt_s:
+        raise ValueError(f"{dt_s:g} s must be a whole multiple of the simulator's step {sim_dt_s:g} s")
+    return sub
+
+
 def demand_from_run(result, dt_s: float = 1.0) -> Demand:
     """Per-interval demand from a simulator run logged at every step."""
     if result.log_every != 1:
@@ -69,9 +77,7 @@ def demand_from_run(result, dt_s: float = 1.0) -> Demand:
     s = result.series
     summ = result.summary()
     end = summ["duration_s"]
-    sub = int(round(dt_s / result.dt_s))
-    if sub < 1 or abs(sub * result.dt_s - dt_s) > 1e-9 * dt_s:
-        raise ValueError(f"dt {dt_s:g} s must be a whole multiple of the simulator's step {result.dt_s:g} s")
+    sub = steps_per_interval(dt_s, result.dt_s)
     n = int(np.ceil(end / dt_s - 1e-9))
     rows = n * sub
     t = s["t_s"]

@@ -7,6 +7,23 @@ CASES = ROOT / "cases"
 DUTIES = sorted((CASES / "duties").glob("duty*.toml"))
 
 
+def write_duty(tmp_path, body, name="case"):
+    """A duty file written from ``body`` (its TOML without the name) and loaded."""
+    from sim.duty import load_duty
+    p = tmp_path / f"{name}.toml"
+    p.write_text(f'name = "{name}"\n' + body)
+    return load_duty(p)
+
+
+def one_string(vehicle):
+    """``vehicle`` with one of its parallel battery strings (the hybrid 744: 1 of 12, 17 kWh, 86 kW at 5C)."""
+    bat = vehicle.battery
+    k = bat.n_parallel
+    return vehicle._replace(battery=bat._replace(n_parallel=1, capacity_Wh=bat.capacity_Wh / k,
+                                                 max_discharge_current_A=bat.max_discharge_current_A / k,
+                                                 max_charge_current_A=bat.max_charge_current_A / k))
+
+
 @pytest.fixture(scope="session")
 def loco744():
     from sim.cases import load_vehicle

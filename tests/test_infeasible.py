@@ -10,13 +10,7 @@ from sim.channels import INDEX
 from sim.duty import load_duty
 from sim.simulator import simulate
 from sim.state import STALLED, S_STATUS
-from tests.conftest import CASES
-
-
-def _duty(tmp_path, body, name="case"):
-    p = tmp_path / f"{name}.toml"
-    p.write_text(f'name = "{name}"\n' + body)
-    return load_duty(p)
+from tests.conftest import CASES, one_string, write_duty
 
 
 def _assert_clean_end(result):
@@ -35,7 +29,7 @@ def _assert_clean_end(result):
 def test_too_heavy_for_the_grade_names_the_forces(loco744, tmp_path):
     """3000 t on 25 per mille: grade force 3074 t * 9.81 * 25 / 1000 = 754 kN, three times the adhesion limit
     of the 74 t locomotive (about 240 kN): it stalls at the start and says so with the numbers."""
-    d = _duty(tmp_path, """
+    d = write_duty(tmp_path, """
 [track]
 grade = [[0.0, 25.0]]
 speed_limit = [[0.0, 30.0]]
@@ -60,9 +54,7 @@ def test_an_empty_battery_with_the_engine_never_started_says_so(hybrid744):
     1 of the 12 strings (17 kWh usable) duty 8 empties the battery on the way: it stalls where the battery
     is at its minimum SOC and the message says that the sources cannot feed the traction."""
     bat = hybrid744.battery
-    small = hybrid744._replace(battery=bat._replace(n_parallel=1, capacity_Wh=bat.capacity_Wh / 12,
-                                                    max_discharge_current_A=bat.max_discharge_current_A / 12,
-                                                    max_charge_current_A=bat.max_charge_current_A / 12))
+    small = one_string(hybrid744)
     r = simulate(small, load_duty(CASES / "duties" / "duty8.toml"), make_controller("battery-preferred", small, soc_start=0.0))
     s = _assert_clean_end(r)
     assert "the sources cannot feed the traction" in s["status"] and "the engine is off" in s["status"]
@@ -74,7 +66,7 @@ def test_a_closed_track_between_stops_stalls_in_bounded_time(loco744, tmp_path):
     """A speed limit of 0 km/h between 300 and 400 m: the train control brakes to a stand before it and
     cannot go on. The ideal schedule marks the stop unreachable (no endless loop), and the run stalls
     after STALL_S of standing, short of the closed stretch, saying why."""
-    d = _duty(tmp_path, """
+    d = write_duty(tmp_path, """
 [track]
 grade = [[0.0, 0.0]]
 speed_limit = [[0.0, 20.0], [300.0, 0.0], [400.0, 20.0]]

@@ -19,10 +19,11 @@ def test_a_repeated_duty_returns_to_the_start_between_rounds():
     two = load_duty(DUTY5, repeat=2)
     a, b = one.arrays, two.arrays
     assert two.name == "duty5x2" and two.n_moves == 2 * one.n_moves + 1  # the rounds and one return move
-    back = one.n_moves  # the return move: from the last stop (1900 m) to the start (100 m), light
+    back = one.n_moves  # the return move: from the last stop (1900 m in duty5.toml) to the start (100 m), light
     assert b.move_x_start_m[back] == pytest.approx(1900.0) and b.move_x_start_m[back + 1] == pytest.approx(100.0)
     assert b.move_wagon_kg[back] == 0.0 and b.move_dwell_s[back] == a.start_dwell_s
-    assert b.move_s_end_m[-1] == pytest.approx(2 * a.move_s_end_m[-1] + 1800.0)
+    back_m = b.move_x_start_m[back] - b.move_x_start_m[back + 1]
+    assert b.move_s_end_m[-1] == pytest.approx(2 * a.move_s_end_m[-1] + back_m)  # path length: rounds + return
     np.testing.assert_array_equal(b.move_dwell_s[back + 1:], a.move_dwell_s)  # the second round as the first
 
 

@@ -11,6 +11,7 @@ from ems.nlp import NlpError, NlpOptions, SplitProblem, start_fuel_kg
 from ems.optimize import plan_and_replay
 from ems.plan_follower import FUEL_TOL, SOC_TOL
 from sim.duty import load_duty
+from tests.conftest import one_string
 
 
 def test_equal_marginal_cost_gives_a_constant_engine_power(hybrid744):
@@ -114,21 +115,13 @@ dwell_s = 30
 """
 
 
-def _small_battery(vehicle):
-    """One string of cells instead of twelve: 17 kWh, 86 kW at 5C."""
-    bat = vehicle.battery
-    return vehicle._replace(battery=bat._replace(n_parallel=1, capacity_Wh=bat.capacity_Wh / 12,
-                                                 max_discharge_current_A=bat.max_discharge_current_A / 12,
-                                                 max_charge_current_A=bat.max_charge_current_A / 12))
-
-
 def test_a_battery_too_small_is_a_clear_solver_error(hybrid744, tmp_path):
     """An 800 t train on a short round trip with a 17 kWh battery: no plan meets the demand and the
     terminal SOC, and the answer is IPOPT's status in one line, not a silently slower train."""
     path = tmp_path / "short.toml"
     path.write_text(SHORT)
     with pytest.raises(NlpError) as info:
-        plan_and_replay(_small_battery(hybrid744), load_duty(path))
+        plan_and_replay(one_string(hybrid744), load_duty(path))
     assert info.value.status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert "\n" not in str(info.value) and "IPOPT" in str(info.value)
 

@@ -1,5 +1,4 @@
 """Whole-plant runs: energy balance, stops, the conventional rule, an infeasible duty."""
-import math
 
 import numpy as np
 import pytest
@@ -7,7 +6,7 @@ import pytest
 from ems.rules import Conventional
 from sim.duty import load_duty
 from sim.simulator import simulate
-from tests.conftest import CASES, DUTIES
+from tests.conftest import CASES, DUTIES, write_duty
 
 
 @pytest.fixture(scope="module")
@@ -52,12 +51,6 @@ def test_paper_duty5_duration_diesel(loco744, duty5):
     assert s["moving_share"] < 0.6  # paper: a shunter idles more than 40 % of its time
 
 
-def _duty(tmp_path, text, name="d"):
-    p = tmp_path / f"{name}.toml"
-    p.write_text(f'name = "{name}"\n' + text)
-    return load_duty(p)
-
-
 LONG_DWELL = """
 [track]
 grade = [[0.0, 0.0]]
@@ -76,7 +69,7 @@ dwell_s = 30
 def test_conventional_idles_15_minutes_then_stops_and_restarts(loco744, tmp_path):
     """A 20-minute dwell: the engine idles 900 s from the arrival, stops, restarts at departure (one start);
     after the duty it idles 900 s more, then the run ends."""
-    r = simulate(loco744, _duty(tmp_path, LONG_DWELL), Conventional())
+    r = simulate(loco744, write_duty(tmp_path, LONG_DWELL), Conventional())
     s = r.series
     t_arr = r.arrivals[0]
     on = s["engine_on"]
@@ -90,30 +83,6 @@ def test_conventional_idles_15_minutes_then_stops_and_restarts(loco744, tmp_path
     # stopped engine: speed decays by friction (never negative), no fuel
     off = on == 0
     assert np.all(s["n_eng_rpm"][off] >= 0) and np.all(s["fuel_rate_kgps"][off] == 0)
-
-
-def test_too_heavy_for_the_grade_is_not_capable(loco744, tmp_path):
-    """5000 t on 20 per mille needs 5074 t * 9.81 * (20 + 1.3) N/kN = 1060 kN, four times the adhesion limit:
-    the run ends as not completed, stalled, with finite numbers."""
-    d = _duty(tmp_path, """
-[track]
-grade = [[0.0, 20.0]]
-speed_limit = [[0.0, 30.0]]
-[start]
-dwell_s = 10
-[[move]]
-to_m = 1000.0
-hauled_t = 5000
-wagons = 60
-wagon_type = "T4"
-dwell_s = 10
-""")
-    r = simulate(loco744, d, Conventional())
-    s = r.summary()
-    assert not s["completed"]
-    assert "stalled" in s["status"]
-    assert all(math.isfinite(x) for x in (s["fuel_kg"], s["energy_balance_rel"]))
-    assert s["energy_balance_rel"] < 1e-9
 
 
 def test_power_shortage_shows_as_time_lost(loco744, duty5):
@@ -141,7 +110,7 @@ def test_reversal_turns_the_grade_and_returns_the_potential_energy(loco744, tmp_
     """Up 500 m of a 10 per mille grade and back: the grade force pushes against the train going up and
     with it coming down, and the potential energy over the round trip is zero (to 1e-9 of m g h =
     74 t * 9.81 * 5 m = 3.63 MJ)."""
-    d = _duty(tmp_path, """
+    d = write_duty(tmp_path, """
 [track]
 grade = [[0.0, 10.0]]
 speed_limit = [[0.0, 20.0]]
