@@ -11,10 +11,11 @@ segments of compiled steps; ``update`` reads the simulator's state vector (``sim
 set-point vector ``cs`` (indices ``SP_*``), which the compiled step uses until the next call:
 engine on (1/0), generator DC power request [W], finished (1/0), and optionally an SOC above which the
 battery takes no more charge (0: none; the request is then trimmed to the loads plus what the battery
-may take, as the rules' charging does) and a fallback flag: while it is set, the compiled
+may take, as the rules' charging does), a fallback flag: while it is set, the compiled
 battery-preferred rule (``ems.rules``) decides instead, with the controller's ``parameters()`` as its
-parameters and ``cs[SP_RULE_STATE:]`` as its state. The plant equations such a controller needs come
-from ``sim.backend.on``.
+parameters and ``cs[SP_RULE_STATE:]`` as its state, and a traction cap: the largest DC power [W] the
+traction chain may draw when motoring (``NO_CAP_W``: none; not applied while the fallback decides).
+The plant equations such a controller needs come from ``sim.backend.on``.
 
 Observation vector passed to the decision function each step (indices ``OBS_*``).
 """
@@ -34,7 +35,7 @@ KIND_DIESEL_PREFERRED = 2
 KIND_BATTERY_PREFERRED = 3
 KIND_PLAN = 4
 
-SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_RULE_STATE = range(6)
+SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_RULE_STATE = range(7)
 N_SP = SP_RULE_STATE + 2  # the battery-preferred rule's state has two entries
 
 NO_CAP_W = 1e30  # a charge or traction cap that leaves the plant's own limits alone

@@ -23,6 +23,7 @@ from ems.base import (
     SP_REQUEST,
     SP_RULE_STATE,
     SP_SOC_CAP,
+    SP_TRAC_CAP,
 )
 from ems.plan_follower import plan_decide
 from ems.rules import (
@@ -43,18 +44,20 @@ def setpoint_decide(p, cs, obs):
     if cs.shape[0] > SP_FALLBACK and cs[SP_FALLBACK] != 0.0:
         on, req, cap, fin = battery_preferred_decide(p, cs[SP_RULE_STATE:], obs)
         return on, req, cap, NO_CAP_W, fin
+    trac_cap = cs[SP_TRAC_CAP] if cs.shape[0] > SP_TRAC_CAP else NO_CAP_W
     if cs.shape[0] > SP_SOC_CAP and cs[SP_SOC_CAP] > 0.0:
         cap = min(charge_cap_W(obs[OBS_SOC], cs[SP_SOC_CAP], p[0], obs[OBS_DT]), obs[OBS_P_CH_MAX])
         if on:
             req = charging_request_W(req, p[1], obs[OBS_P_NEED], cap, obs[OBS_P_DIS_MAX])
-        return on, req, cap, NO_CAP_W, fin
-    return on, req, NO_CAP_W, NO_CAP_W, fin
+        return on, req, cap, trac_cap, fin
+    return on, req, NO_CAP_W, trac_cap, fin
 
 
 @numba.njit(cache=True)
 def decide(kind, p, cs, obs):
     """(engine_on, generator DC power request [W], battery charge cap [W], traction DC power cap [W],
-    run finished) for controller ``kind``. Only a plan follower caps traction (to its reference run's)."""
+    run finished) for controller ``kind``. A plan follower caps traction at its reference run's, a set-point
+    controller where it says (``SP_TRAC_CAP``); the rules never do."""
     if kind == KIND_CONVENTIONAL:
         on, req, cap, fin = conventional_decide(p, cs, obs)
         return on, req, cap, NO_CAP_W, fin

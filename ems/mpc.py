@@ -11,7 +11,9 @@ Every ``control_dt_s`` (default 1 s; the plant steps at 0.1 s in between) the co
    pulls the SOC at the horizon's end to the offline optimum's SOC at that point of the duty (the NLP
    plan's SOC trajectory, ``ems.nlp``; with the horizon covering the whole duty, the terminal SOC of the
    duty);
-3. rounds the relaxed engine schedule into engine on/off (below), applies the first step, and repeats.
+3. rounds the relaxed engine schedule into engine on/off (below), caps the traction at the reference
+   run's power unless the train has fallen behind its speed ("Driving the previewed run"), applies the
+   first step, and repeats.
 
 Engine on/off: relaxation, rounding by blocks, minimum on-time
 -------------------------------------------------------------
@@ -54,6 +56,37 @@ departure's demand, the engine ran through the wait at the best point or above, 
 sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh, and 24.5 kg of
 fuel against the battery-preferred rule's 16.3 kg; with the wait, 15.4 kg.)
 
+Driving the previewed run
+-------------------------
+The controller splits the power; the train control drives. But the split changes the driving: with the
+engine on, the bus offers the traction more than the reference run's battery alone, so the train would
+accelerate harder than the run the preview and the offline optimum describe, reach higher speeds on short
+movements and brake from them. On duty 1 that cost 3.6 % of fuel against the NLP optimum (12 % more
+``sum P^2`` in the battery); on duty 3 with the heavier train it put the MPC above the battery-preferred
+rule. The plan follower (``ems.plan_follower``) caps traction at the reference run's power for the same
+reason. The MPC does so too, and gives the cap back where the train falls behind the previewed speed
+(a heavier train, a start after an unplanned stop): for the next control step the traction's DC power is
+capped at (``traction_cap_W``)
+
+    P_cap = max P_ref over [tau, tau + control step] + catch_up_gain * P_rated * max(v_ref - v, 0) / max(v_ref, 1 m/s)
+
+with ``v_ref`` the reference run's speed at the same place (the preview clock's ``tau``) and ``P_rated`` the
+motors' rated power; where the reference run does not motor in that step (it coasts or brakes) there is
+no cap. With perfect preview the train drives the reference run (the MPC's duty lasts as long as the
+battery-preferred rule's); a train that cannot keep the reference's speed on the reference's power gets
+more, in proportion to how far behind it is: with ``catch_up_gain`` 3, a third of the rated power per
+10 % of speed, the bus's whole power a third behind. Measured on the heavier duties (``benchmarks/
+mpc_speed.py``): gain 10 let the heavier train on duty 3 take the engine's power early and reach higher
+speeds, 16.25 kg against the battery-preferred rule's 16.18 kg; gain 3 gives 16.10 kg and 2 s more on
+its 5667-s duty. No cap where the reference does not motor: a cap of zero there kept a heavier train that
+was still accelerating, a few tenths of a km/h short of its limit, coasting where the reference, having
+touched the limit, had begun its long gentle braking to the next lower limit (the train control's braking
+hysteresis, ``sim.driver``); it then ran down the grade faster than the reference and braked later and
+harder, into the resistor (duty 1 heavier: 7.3 kWh there, 17.0 kg against 15.9 kg). ``follow_reference=
+False`` drives as the rules do. Not solved: duty 1 with the unplanned stop, 21.33 kg against the
+battery-preferred rule's 20.96 kg (20.82 kg without the cap); an engine block committed on the nominal
+preview runs through the unplanned braking, and 8 kWh go to the resistor.
+
 Solver trouble
 --------------
 Every QP's OSQP status is kept. A warm-started QP that is not ``solved`` is solved once more from a cold
@@ -73,17 +106,19 @@ import numpy as np
 from ems.base import (
     KIND_SETPOINT,
     N_SP,
+    NO_CAP_W,
     SP_FALLBACK,
     SP_FINISHED,
     SP_ON,
     SP_REQUEST,
     SP_SOC_CAP,
+    SP_TRAC_CAP,
 )
 from ems.mpc_qp import HorizonQp, QpModel, horizon_edges
 from ems.preview import DemandPreview, PreviewClock
 from ems.rules import BatteryPreferred
 from sim.driver import STANDING
-from sim.state import S_DUTY_DONE, S_ENGINE_ON, S_MODE, S_S, S_SOC, S_T
+from sim.state import S_DUTY_DONE, S_ENGINE_ON, S_MODE, S_S, S_SOC, S_T, S_V
 
 DUMP_TOL_J = 0.01 * 3.6e6  # a block may cost this much more braking energy in the resistor (0.01 kWh)
 MUST_ON_SHARE = 0.98   # the battery alone cannot serve a demand above this share of its discharge limit
@@ -104,6 +139,8 @@ class MpcOptions:
     qp_max_iter: int = 10000     # OSQP iterations; 4000 left two QPs after a departure "solved inaccurate"
                                  # on perturbed duties 5 and 6 (fallbacks), 10000 solves them; easy QPs stop early
     soc_end: float | None = None  # terminal SOC of the duty (default: the battery's start SOC)
+    follow_reference: bool = True  # cap traction at the reference run's power where the train keeps its speed
+    catch_up_gain: float = 3.0   # traction power added per relative speed deficit, in rated traction powers
 
 
 @dataclass
@@ -141,6 +178,8 @@ class Mpc:
         for name in ("control_dt_s", "fine_s", "coarse_s", "block_s", "tracking_pp", "eps"):
             if not getattr(opts, name) > 0:
                 raise ValueError(f"MPC option {name} must be > 0, got {getattr(opts, name)!r}")
+        if not opts.catch_up_gain >= 0:
+            raise ValueError(f"MPC option catch_up_gain must be >= 0, got {opts.catch_up_gain!r}")
         if not opts.horizon_s >= opts.control_dt_s:
             raise ValueError(f"MPC horizon {opts.horizon_s!r} s is shorter than the control step {opts.control_dt_s!r} s")
         self.opts, self.vehicle, self.demand = opts, vehicle, demand
@@ -169,6 +208,7 @@ class Mpc:
         self._in_block = left < self.block_s - 1e-9
         ramp = vehicle.engine.ramp_up_Wps
         self._in_lead = left < self.model.p_max_W / ramp + opts.control_dt_s
+        self._p_trac_rated_W = vehicle.motor.count * vehicle.motor.rated_power_W
         self.fallback_rule = BatteryPreferred.for_vehicle(vehicle, min_on_s=opts.min_on_s, soc_end=self.soc_end)
         self.log = MpcLog()
         self._warm = None
@@ -179,7 +219,22 @@ class Mpc:
         return self.fallback_rule.parameters()
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(N_SP)
+        cs = np.zeros(N_SP)
+        cs[SP_TRAC_CAP] = NO_CAP_W
+        return cs
+
+    def traction_cap_W(self, tau_s: float, v_mps: float) -> float:
+        """The DC traction power [W] the train may draw in the next control step: the reference run's largest
+        within it, plus ``catch_up_gain`` rated traction powers per relative speed deficit against the
+        reference's speed at that place (see "Driving the previewed run")."""
+        if not self.opts.follow_reference:
+            return NO_CAP_W
+        peak = self.preview.peak_traction_W(tau_s, self.control_dt_s)
+        if peak <= 0.0:
+            return NO_CAP_W
+        v_ref = self.preview.speed_mps(tau_s)
+        deficit = max(v_ref - v_mps, 0.0) / max(v_ref, 1.0)
+        return peak + self.opts.catch_up_gain * deficit * self._p_trac_rated_W
 
     def engine_on_at_start(self) -> bool:
         return False
@@ -197,9 +252,11 @@ class Mpc:
             charging = soc < self.soc_end - 1e-4
             cs[SP_ON], cs[SP_REQUEST] = float(charging), self.model.p_best_W
             cs[SP_SOC_CAP], cs[SP_FINISHED] = self.soc_end, float(not charging)
+            cs[SP_TRAC_CAP] = NO_CAP_W
             return
         cs[SP_SOC_CAP] = 0.0
         pos = self.clock.position(t, float(st[S_S]), st[S_MODE] == STANDING)
+        cs[SP_TRAC_CAP] = self.traction_cap_W(pos.tau_s, float(st[S_V]))
         p_trac, p_aux = self.preview.horizon_means(pos.tau_s, self.edges, pos.wait_s)
         need_lo, need_hi = self.preview.horizon_extremes(pos.tau_s, self.edges, pos.wait_s)
         if pos.wait_s > 0.0:  # readiness: an overdue departure may still come at any moment (no wait)

@@ -145,6 +145,9 @@ class DemandPreview:
         self._dt = dt
         self._need = np.concatenate([demand.p_trac_W + demand.p_aux_base_W, [aux_tail]])
         self._aux = p_aux
+        self._peak = np.concatenate([demand.p_trac_max_W, [0.0]])
+        self._v = np.concatenate([demand.v_mps, [0.0]])
+        self._v_mid_s = (np.arange(len(self._v)) + 0.5) * dt
         self._e_trac = np.concatenate([[0.0], np.cumsum(p_trac * np.diff(t))])
         self._e_aux = np.concatenate([[0.0], np.cumsum(p_aux * np.diff(t))])
 
@@ -152,6 +155,18 @@ class DemandPreview:
         """The reference's aux demand [W] in its interval at ``tau_s`` [s]: what a train waiting there needs."""
         k = min(max(int(tau_s / self._dt + 1e-9), 0), len(self._aux) - 1)
         return float(self._aux[k])
+
+    def peak_traction_W(self, tau_s: float, width_s: float) -> float:
+        """The reference run's largest motoring DC power [W] within ``[tau_s, tau_s + width_s]`` [s] (over the
+        reference's intervals that the window touches; zero after its end)."""
+        first = min(max(int(tau_s / self._dt + 1e-9), 0), len(self._peak) - 1)
+        last = min(max(math.ceil((tau_s + width_s) / self._dt - 1e-9), first + 1), len(self._peak))
+        return float(self._peak[first:last].max())
+
+    def speed_mps(self, tau_s: float) -> float:
+        """The reference run's speed [m/s] at ``tau_s`` [s] (its interval means, interpolated between the
+        intervals' midpoints; standing after its end)."""
+        return float(np.interp(tau_s, self._v_mid_s, self._v))
 
     def horizon_means(self, tau_s: float, edges_s: np.ndarray, wait_s: float = 0.0):
         """Mean traction and aux demand [W] over the horizon's intervals ``[edges[k], edges[k + 1]]`` [s]

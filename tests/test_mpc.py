@@ -42,6 +42,10 @@ def test_mpc_closes_the_loop_on_every_duty(mpc_runs, name):
     edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
     runs_s = (edges[1::2] - edges[0::2]) * result.dt_s
     assert np.all(runs_s[:-1] >= mpc.block_s - 1.0 - 1e-9), runs_s.min()
+    # it drives the previewed run: traction capped at the reference's power, the duty lasts as long as the
+    # reference (battery-preferred) run's; 0.1 %: the cap is the reference's largest power over a control
+    # step (1 s), a little more than its power at each 0.1-s step, so accelerations may end a step early
+    assert s["duration_s"] == pytest.approx(mpc.demand.duration_s, rel=1e-3)
 
 
 def test_mpc_beats_the_rules_on_duty5(mpc_runs, plans, hybrid744):
@@ -54,19 +58,65 @@ def test_mpc_beats_the_rules_on_duty5(mpc_runs, plans, hybrid744):
     assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
 
 
-def test_full_horizon_reproduces_the_nlp(hybrid744, plans):
+@pytest.mark.parametrize("name", [p.stem for p in DUTIES])
+def test_full_horizon_reproduces_the_nlp(hybrid744, plans, name):
     """With the horizon covering the whole duty and no reference but the duty's terminal SOC, the MPC finds
-    the NLP's fuel by itself within 2 % (the issue's tolerance: both round a relaxation into 30-s blocks at
-    the best point). Duty 5, the reference duty; a 5 s control step and 30 s intervals keep the test quick.
-    (On duty 6 the same run is 2.1 % above the NLP: outside the target, reported in issue 6's note.)"""
-    plan = plans["duty5"][0]
+    the NLP's fuel by itself within 2 % on every duty (the issue's tolerance: both round a relaxation into
+    30-s blocks at the best point). A 5 s control step and 30 s intervals keep the test quick."""
+    plan = plans[name][0]
     opts = MpcOptions(horizon_s=math.inf, control_dt_s=5.0, coarse_s=30.0)
     mpc = Mpc(hybrid744, plan.demand, None, opts)
     assert mpc.edges[-1] >= plan.demand.n * plan.demand.dt_s
-    result = simulate(hybrid744, load_duty(CASES / "duties" / "duty5.toml"), mpc)
+    result = simulate(hybrid744, load_duty(CASES / "duties" / f"{name}.toml"), mpc)
     rep = mpc_report(hybrid744, result, mpc)
     assert result.completed and rep["mpc_fallbacks"] == 0
     assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
+
+
+def test_traction_cap_follows_the_reference_run(hybrid744, plans):
+    """The traction cap for a control step is the reference run's largest motoring power within it; a train
+    behind the reference's speed at that place gets catch_up_gain rated traction powers more per relative
+    deficit (10 % behind: 0.3 of the rated power at gain 3); where the reference does not motor, and with
+    follow_reference off, there is no cap. (Exact: the same formula on the same numbers; 1e-9 for the sum.)"""
+    from ems.base import NO_CAP_W
+    plan = plans["duty5"][0]
+    d = plan.demand
+    mpc = Mpc(hybrid744, d, plan.soc)
+    k = int(np.argmax(d.p_trac_max_W))            # the reference's hardest pull
+    tau = k * d.dt_s + 0.5
+    peak = max(d.p_trac_max_W[k], d.p_trac_max_W[k + 1])
+    v_ref = mpc.preview.speed_mps(tau)
+    assert v_ref > 1.0
+    assert mpc.traction_cap_W(tau, v_ref) == peak
+    assert mpc.traction_cap_W(tau, v_ref + 1.0) == peak  # ahead of the reference: no more than it drew
+    rated = hybrid744.motor.count * hybrid744.motor.rated_power_W
+    assert mpc.traction_cap_W(tau, 0.9 * v_ref) == pytest.approx(peak + 3.0 * 0.1 * rated, rel=1e-9)
+    braking = int(np.flatnonzero((d.p_trac_max_W[:-1] <= 0.0) & (d.p_trac_max_W[1:] <= 0.0) & (d.v_mps[:-1] > 2.0))[0])
+    assert mpc.traction_cap_W(braking * d.dt_s, 0.0) == NO_CAP_W
+    off = Mpc(hybrid744, d, plan.soc, MpcOptions(follow_reference=False))
+    assert off.traction_cap_W(tau, 0.0) == NO_CAP_W
+
+
+def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
+    """A train 20 % heavier than the MPC previews cannot keep the reference's speed on the reference's
+    power; the catch-up gives it more as it falls behind, so it finishes duty 1 no later than the
+    battery-preferred rule, uncapped, does on the same heavier duty (0.1 %, as for the nominal duties:
+    the cap works per control step), and on less fuel than both rules (SOC-corrected)."""
+    from ems.dp import soc_correction_kg
+    from ems.rules import make_controller
+    from sim.perturbations import heavier_train
+    plan = plans["duty1"][0]
+    planned = load_duty(CASES / "duties" / "duty1.toml")
+    duty = heavier_train(planned)
+    mpc = mpc_for(hybrid744, planned, plan=plan)
+    result = simulate(hybrid744, duty, mpc)
+    rep = mpc_report(hybrid744, result, mpc)
+    assert result.completed and rep["mpc_fallbacks"] == 0
+    for name in ("diesel-preferred", "battery-preferred"):
+        s = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
+        assert result.summary()["duration_s"] <= s["duration_s"] * (1 + 1e-3), name
+        rule_kg = s["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - s["soc_end"])
+        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
 
 
 def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
