@@ -15,6 +15,9 @@ may take, as the rules' charging does), a fallback flag: while it is set, the co
 battery-preferred rule (``ems.rules``) decides instead, with the controller's ``parameters()`` as its
 parameters and ``cs[SP_RULE_STATE:]`` as its state, and a traction cap: the largest DC power [W] the
 traction chain may draw when motoring (``NO_CAP_W``: none; not applied while the fallback decides).
+Outside the fallback the generator request is trimmed to the loads plus what the battery may take, as
+the rules' charging is: a set-point controller's engine never feeds the braking resistor, whatever its
+prediction said (a braking it did not foresee).
 The plant equations such a controller needs come from ``sim.backend.on``.
 
 Observation vector passed to the decision function each step (indices ``OBS_*``).

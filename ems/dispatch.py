@@ -50,6 +50,8 @@ def setpoint_decide(p, cs, obs):
         if on:
             req = charging_request_W(req, p[1], obs[OBS_P_NEED], cap, obs[OBS_P_DIS_MAX])
         return on, req, cap, trac_cap, fin
+    # the generator never feeds the braking resistor: no more than the loads plus what the battery may take
+    req = min(req, max(obs[OBS_P_NEED] + obs[OBS_P_CH_MAX], 0.0))
     return on, req, NO_CAP_W, trac_cap, fin
 
 

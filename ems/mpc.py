@@ -83,9 +83,13 @@ was still accelerating, a few tenths of a km/h short of its limit, coasting wher
 touched the limit, had begun its long gentle braking to the next lower limit (the train control's braking
 hysteresis, ``sim.driver``); it then ran down the grade faster than the reference and braked later and
 harder, into the resistor (duty 1 heavier: 7.3 kWh there, 17.0 kg against 15.9 kg). ``follow_reference=
-False`` drives as the rules do. Not solved: duty 1 with the unplanned stop, 21.33 kg against the
-battery-preferred rule's 20.96 kg (20.82 kg without the cap); an engine block committed on the nominal
-preview runs through the unplanned braking, and 8 kWh go to the resistor.
+False`` drives as the rules do.
+
+A braking the preview does not show (an unplanned stop) can find the engine in a block committed on the
+nominal preview. The set-point path trims the generator to what the bus can take (``ems.base``), so the
+engine idles through it instead of feeding the resistor: on duty 1 with the unplanned stop the resistor
+took 8.05 kWh without the trim (21.33 kg, above the battery-preferred rule's 20.96 kg) and 3.2 kWh with
+it (20.29 kg).
 
 Solver trouble
 --------------

@@ -119,6 +119,59 @@ def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
         assert rep["fuel_soc_corrected_kg"] < rule_kg, name
 
 
+def test_setpoint_generator_never_feeds_the_resistor():
+    """The set-point path trims the generator request to the loads plus what the battery may take (as the
+    rules' charging does): in a braking of 1.2 MW with 1.0 MW of charge room the request is 0 (not the
+    negative bound), with 0.6 MW of room in a braking of 0.5 MW it is 0.1 MW, while motoring it is
+    untouched; the traction cap passes through. (Exact: min and max of given numbers.)"""
+    from ems.base import (
+        N_OBS,
+        N_SP,
+        NO_CAP_W,
+        OBS_P_CH_MAX,
+        OBS_P_NEED,
+        SP_ON,
+        SP_REQUEST,
+        SP_TRAC_CAP,
+    )
+    from ems.dispatch import setpoint_decide
+    p = np.array([100e3, 400e3])
+    cs = np.zeros(N_SP)
+    cs[SP_ON], cs[SP_REQUEST], cs[SP_TRAC_CAP] = 1.0, 300e3, NO_CAP_W
+    obs = np.zeros(N_OBS)
+    for need, room, expected in ((-1.2e6, 1.0e6, 0.0), (-0.5e6, 0.6e6, 100e3), (200e3, 0.6e6, 300e3)):
+        obs[OBS_P_NEED], obs[OBS_P_CH_MAX] = need, room
+        on, req, ch_cap, trac_cap, fin = setpoint_decide(p, cs, obs)
+        assert on and req == pytest.approx(expected, abs=1e-6) and not fin
+        assert ch_cap == NO_CAP_W and trac_cap == NO_CAP_W
+
+
+def test_unplanned_stop_keeps_the_engine_off_the_resistor(hybrid744, plans):
+    """Duty 1 with a stop the preview does not show, halfway along its longest movement: an engine block
+    committed on the nominal preview runs through the unplanned braking; the generator is trimmed, so the
+    energy that both the generator delivers and the resistor takes in the same step is below 0.1 kWh (the
+    generator's torque follows a falling request within a step or two; before the trim 8.05 kWh went to the
+    resistor in all, now about 3.2 kWh, the battery's charge limit in the unplanned braking), and the MPC
+    is below both rules (SOC-corrected)."""
+    from ems.dp import soc_correction_kg
+    from ems.rules import make_controller
+    from sim.perturbations import extra_stop
+    plan = plans["duty1"][0]
+    planned = load_duty(CASES / "duties" / "duty1.toml")
+    duty = extra_stop(planned)
+    mpc = mpc_for(hybrid744, planned, plan=plan)
+    result = simulate(hybrid744, duty, mpc)
+    rep = mpc_report(hybrid744, result, mpc)
+    s = result.series
+    both_kWh = float(np.sum(np.minimum(s["P_res_W"], s["P_gen_dc_W"]))) * result.dt_s / 3.6e6
+    assert result.completed and rep["mpc_fallbacks"] == 0
+    assert both_kWh < 0.1
+    for name in ("diesel-preferred", "battery-preferred"):
+        r = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
+        rule_kg = r["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - r["soc_end"])
+        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
+
+
 def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
     """OSQP limited to one iteration never solves: every control step falls back, is counted and logged with
     OSQP's status, and the run is the battery-preferred rule's own, step for step up to the end of the duty
