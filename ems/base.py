@@ -15,9 +15,9 @@ may take, as the rules' charging does), a fallback flag: while it is set, the co
 battery-preferred rule (``ems.rules``) decides instead, with the controller's ``parameters()`` as its
 parameters and ``cs[SP_RULE_STATE:]`` as its state, and a traction cap: the largest DC power [W] the
 traction chain may draw when motoring (``NO_CAP_W``: none; not applied while the fallback decides).
-Outside the fallback the generator request is trimmed to the loads plus what the battery may take, as
-the rules' charging is: a set-point controller's engine never feeds the braking resistor, whatever its
-prediction said (a braking it did not foresee).
+And a trim flag: while it is set (and the fallback is not), the generator request is trimmed to the
+loads plus what the battery may take, as the rules' charging is, so that the engine never feeds the
+braking resistor, whatever the controller's prediction said (a braking it did not foresee).
 The plant equations such a controller needs come from ``sim.backend.on``.
 
 Observation vector passed to the decision function each step (indices ``OBS_*``).
@@ -38,7 +38,7 @@ KIND_DIESEL_PREFERRED = 2
 KIND_BATTERY_PREFERRED = 3
 KIND_PLAN = 4
 
-SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_RULE_STATE = range(7)
+SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_TRIM, SP_RULE_STATE = range(8)
 N_SP = SP_RULE_STATE + 2  # the battery-preferred rule's state has two entries
 
 NO_CAP_W = 1e30  # a charge or traction cap that leaves the plant's own limits alone

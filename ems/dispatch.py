@@ -24,6 +24,7 @@ from ems.base import (
     SP_RULE_STATE,
     SP_SOC_CAP,
     SP_TRAC_CAP,
+    SP_TRIM,
 )
 from ems.plan_follower import plan_decide
 from ems.rules import (
@@ -50,8 +51,8 @@ def setpoint_decide(p, cs, obs):
         if on:
             req = charging_request_W(req, p[1], obs[OBS_P_NEED], cap, obs[OBS_P_DIS_MAX])
         return on, req, cap, trac_cap, fin
-    # the generator never feeds the braking resistor: no more than the loads plus what the battery may take
-    req = min(req, max(obs[OBS_P_NEED] + obs[OBS_P_CH_MAX], 0.0))
+    if cs.shape[0] > SP_TRIM and cs[SP_TRIM] != 0.0:  # no more than the loads plus what the battery may take
+        req = min(req, max(obs[OBS_P_NEED] + obs[OBS_P_CH_MAX], 0.0))
     return on, req, NO_CAP_W, trac_cap, fin
 
 

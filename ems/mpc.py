@@ -86,8 +86,8 @@ harder, into the resistor (duty 1 heavier: 7.3 kWh there, 17.0 kg against 15.9 k
 False`` drives as the rules do.
 
 A braking the preview does not show (an unplanned stop) can find the engine in a block committed on the
-nominal preview. The set-point path trims the generator to what the bus can take (``ems.base``), so the
-engine idles through it instead of feeding the resistor: on duty 1 with the unplanned stop the resistor
+nominal preview. The MPC sets the set-point path's trim flag (``ems.base``, ``SP_TRIM``): the generator
+is trimmed to what the bus can take, so the engine idles through it instead of feeding the resistor: on duty 1 with the unplanned stop the resistor
 took 8.05 kWh without the trim (21.33 kg, above the battery-preferred rule's 20.96 kg) and 3.2 kWh with
 it (20.29 kg).
 
@@ -117,6 +117,7 @@ from ems.base import (
     SP_REQUEST,
     SP_SOC_CAP,
     SP_TRAC_CAP,
+    SP_TRIM,
 )
 from ems.mpc_qp import HorizonQp, QpModel, horizon_edges
 from ems.preview import DemandPreview, PreviewClock
@@ -225,6 +226,7 @@ class Mpc:
     def initial_state(self) -> np.ndarray:
         cs = np.zeros(N_SP)
         cs[SP_TRAC_CAP] = NO_CAP_W
+        cs[SP_TRIM] = 1.0  # the engine never feeds the braking resistor ("Driving the previewed run")
         return cs
 
     def traction_cap_W(self, tau_s: float, v_mps: float) -> float:

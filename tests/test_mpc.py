@@ -120,10 +120,11 @@ def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
 
 
 def test_setpoint_generator_never_feeds_the_resistor():
-    """The set-point path trims the generator request to the loads plus what the battery may take (as the
-    rules' charging does): in a braking of 1.2 MW with 1.0 MW of charge room the request is 0 (not the
+    """With its trim flag set (the MPC sets it), the set-point path trims the generator request to the loads
+    plus what the battery may take (as the rules' charging does): in a braking of 1.2 MW with 1.0 MW of charge room the request is 0 (not the
     negative bound), with 0.6 MW of room in a braking of 0.5 MW it is 0.1 MW, while motoring it is
-    untouched; the traction cap passes through. (Exact: min and max of given numbers.)"""
+    untouched; the traction cap passes through; without the flag the request stands. (Exact: min and max
+    of given numbers.)"""
     from ems.base import (
         N_OBS,
         N_SP,
@@ -133,17 +134,22 @@ def test_setpoint_generator_never_feeds_the_resistor():
         SP_ON,
         SP_REQUEST,
         SP_TRAC_CAP,
+        SP_TRIM,
     )
     from ems.dispatch import setpoint_decide
     p = np.array([100e3, 400e3])
     cs = np.zeros(N_SP)
-    cs[SP_ON], cs[SP_REQUEST], cs[SP_TRAC_CAP] = 1.0, 300e3, NO_CAP_W
+    cs[SP_ON], cs[SP_REQUEST], cs[SP_TRAC_CAP], cs[SP_TRIM] = 1.0, 300e3, NO_CAP_W, 1.0
     obs = np.zeros(N_OBS)
     for need, room, expected in ((-1.2e6, 1.0e6, 0.0), (-0.5e6, 0.6e6, 100e3), (200e3, 0.6e6, 300e3)):
         obs[OBS_P_NEED], obs[OBS_P_CH_MAX] = need, room
         on, req, ch_cap, trac_cap, fin = setpoint_decide(p, cs, obs)
         assert on and req == pytest.approx(expected, abs=1e-6) and not fin
         assert ch_cap == NO_CAP_W and trac_cap == NO_CAP_W
+    cs[SP_TRIM] = 0.0  # without the flag the request stands
+    obs[OBS_P_NEED], obs[OBS_P_CH_MAX] = -1.2e6, 1.0e6
+    assert setpoint_decide(p, cs, obs)[1] == 300e3
+    assert Mpc.initial_state(None)[SP_TRIM] == 1.0  # the MPC sets it
 
 
 def test_unplanned_stop_keeps_the_engine_off_the_resistor(hybrid744, plans):
