@@ -82,14 +82,14 @@ its 5667-s duty. No cap where the reference does not motor: a cap of zero there 
 was still accelerating, a few tenths of a km/h short of its limit, coasting where the reference, having
 touched the limit, had begun its long gentle braking to the next lower limit (the train control's braking
 hysteresis, ``sim.driver``); it then ran down the grade faster than the reference and braked later and
-harder, into the resistor (duty 1 heavier: 7.3 kWh there, 17.0 kg against 15.9 kg). ``follow_reference=
-False`` drives as the rules do.
+harder, into the resistor (duty 1 heavier, gain 10: 7.3 kWh there, 17.0 kg against the rule's
+15.9 kg). ``follow_reference=False`` drives as the rules do.
 
 A braking the preview does not show (an unplanned stop) can find the engine in a block committed on the
 nominal preview. The MPC sets the set-point path's trim flag (``ems.base``, ``SP_TRIM``): the generator
-is trimmed to what the bus can take, so the engine idles through it instead of feeding the resistor: on duty 1 with the unplanned stop the resistor
-took 8.05 kWh without the trim (21.33 kg, above the battery-preferred rule's 20.96 kg) and 3.2 kWh with
-it (20.29 kg).
+is trimmed to what the bus can take, so the engine idles through it instead of feeding the resistor. On
+duty 1 with the unplanned stop the resistor took 8.05 kWh without the trim (21.33 kg, above the
+battery-preferred rule's 20.96 kg) and 3.2 kWh with it (20.29 kg).
 
 Solver trouble
 --------------
