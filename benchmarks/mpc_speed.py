@@ -24,7 +24,7 @@ RULES = ("diesel-preferred", "battery-preferred")
 
 def duty_study(duty_path: str) -> dict:
     """NLP, MPC and both rules on one duty, nominal and with every perturbation."""
-    from ems.dp import soc_correction_kg
+    from ems.dp import fuel_at_start_soc_kg
     from ems.mpc import mpc_for, mpc_report
     from ems.optimize import plan_and_replay
     from ems.rules import make_controller
@@ -44,8 +44,7 @@ def duty_study(duty_path: str) -> dict:
         rep = mpc_report(vehicle, res, mpc)
         rules = {}
         for name in RULES:
-            s = simulate(vehicle, duty, make_controller(name, vehicle)).summary()
-            rules[name] = s["fuel_kg"] + soc_correction_kg(vehicle, vehicle.battery.soc_initial - s["soc_end"])
+            rules[name] = fuel_at_start_soc_kg(vehicle, simulate(vehicle, duty, make_controller(name, vehicle)).summary())
         rows.append({"duty": planned.name, "case": case, "mpc_kg": rep["fuel_soc_corrected_kg"],
                      "completed": res.completed, "fallbacks": rep["mpc_fallbacks"], "rules": rules,
                      "nlp_kg": plan.fuel_kg})
@@ -98,7 +97,7 @@ def main():
                   f"{gap if r['case'] == 'nominal' else float('nan'):7.2f} {r['rules']['diesel-preferred']:10.3f} "
                   f"{r['rules']['battery-preferred']:10.3f} {'yes' if below else 'NO':>11s} {r['fallbacks']}")
         worst = max(gaps)
-        print("fuel: SOC-corrected to the start SOC (ems.dp.soc_correction_kg); gap: MPC against the NLP plan, "
+        print("fuel: SOC-corrected to the start SOC (ems.dp.fuel_at_start_soc_kg); gap: MPC against the NLP plan, "
               "nominal duties (perfect preview)")
     print(f"mpc_median_ms={med:.2f} mpc_p99_ms={p99:.2f} worst_gap_pct={worst:.2f}")
 

@@ -103,11 +103,9 @@ def failed_row(strategy, vehicle_name, why) -> dict:
 
 def _run_row(strategy, vehicle, result) -> dict:
     """The row of a simulator run."""
-    from ems.dp import soc_correction_kg
+    from ems.dp import fuel_at_start_soc_kg
     s = result.summary()
-    corrected = s["fuel_kg"]
-    if vehicle.battery.present:
-        corrected += soc_correction_kg(vehicle, vehicle.battery.soc_initial - s["soc_end"])
+    corrected = fuel_at_start_soc_kg(vehicle, s)
     return {"strategy": strategy, "vehicle": s["vehicle"], "completed": s["completed"], "status": s["status"],
             "fuel_kg": s["fuel_kg"], "fuel_l": s["fuel_l"], "fuel_soc_corrected_kg": corrected,
             "duration_min": s["duration_s"] / 60.0, "after_duty_min": s["after_duty_s"] / 60.0,

@@ -29,6 +29,7 @@ from ems.base import (
 from ems.plan_follower import plan_decide
 from ems.rules import (
     battery_preferred_decide,
+    bus_takes_W,
     charge_cap_W,
     charging_request_W,
     conventional_decide,
@@ -51,8 +52,8 @@ def setpoint_decide(p, cs, obs):
         if on:
             req = charging_request_W(req, p[1], obs[OBS_P_NEED], cap, obs[OBS_P_DIS_MAX])
         return on, req, cap, trac_cap, fin
-    if cs.shape[0] > SP_TRIM and cs[SP_TRIM] != 0.0:  # no more than the loads plus what the battery may take
-        req = min(req, max(obs[OBS_P_NEED] + obs[OBS_P_CH_MAX], 0.0))
+    if cs.shape[0] > SP_TRIM and cs[SP_TRIM] != 0.0:
+        req = bus_takes_W(req, obs[OBS_P_NEED], obs[OBS_P_CH_MAX])
     return on, req, NO_CAP_W, trac_cap, fin
 
 

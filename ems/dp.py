@@ -113,6 +113,14 @@ def soc_correction_kg(vehicle, d_soc: float) -> float:
     return float(d_soc * bat.capacity_Wh * 3600.0 * fuel_rate / internal)
 
 
+def fuel_at_start_soc_kg(vehicle, summary: dict) -> float:
+    """A run's fuel [kg] (``sim.results.Result.summary``) with its SOC difference to the battery's start SOC
+    made good at the best point (``soc_correction_kg``); a vehicle without a battery has none."""
+    if not vehicle.battery.present:
+        return summary["fuel_kg"]
+    return summary["fuel_kg"] + soc_correction_kg(vehicle, vehicle.battery.soc_initial - summary["soc_end"])
+
+
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     """Backward recursion, then the forward pass from the exact start SOC."""
     from ems.nlp import start_fuel_kg

@@ -332,9 +332,8 @@ def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1
 
 
 def mpc_report(vehicle, result, controller: Mpc) -> dict:
-    """The run's MPC figures and its fuel corrected to the start SOC (``ems.dp.soc_correction_kg``)."""
-    from ems.dp import soc_correction_kg
-    s = result.summary()
+    """The run's MPC figures and its fuel corrected to the start SOC (``ems.dp.fuel_at_start_soc_kg``)."""
+    from ems.dp import fuel_at_start_soc_kg
     rep = controller.report()
-    rep["fuel_soc_corrected_kg"] = s["fuel_kg"] + soc_correction_kg(vehicle, vehicle.battery.soc_initial - s["soc_end"])
+    rep["fuel_soc_corrected_kg"] = fuel_at_start_soc_kg(vehicle, result.summary())
     return rep

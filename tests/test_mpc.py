@@ -97,33 +97,40 @@ def test_traction_cap_follows_the_reference_run(hybrid744, plans):
     assert off.traction_cap_W(tau, 0.0) == NO_CAP_W
 
 
+def _perturbed(hybrid744, plans, name, perturb):
+    """The MPC previewing duty ``name`` as planned, run on it perturbed by ``perturb`` (sim.perturbations);
+    and both rules' summaries on the same perturbed duty. The MPC run must complete without a fallback."""
+    from ems.rules import make_controller
+    plan = plans[name][0]
+    planned = load_duty(CASES / "duties" / f"{name}.toml")
+    duty = perturb(planned)
+    mpc = mpc_for(hybrid744, planned, plan=plan)
+    result = simulate(hybrid744, duty, mpc)
+    rep = mpc_report(hybrid744, result, mpc)
+    assert result.completed and rep["mpc_fallbacks"] == 0
+    rules = {r: simulate(hybrid744, duty, make_controller(r, hybrid744)).summary()
+             for r in ("diesel-preferred", "battery-preferred")}
+    return result, rep, rules
+
+
 def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
     """A train 20 % heavier than the MPC previews cannot keep the reference's speed on the reference's
     power; the catch-up gives it more as it falls behind, so it finishes duty 1 no later than the
     battery-preferred rule, uncapped, does on the same heavier duty (0.1 %, as for the nominal duties:
     the cap works per control step), and on less fuel than both rules (SOC-corrected)."""
-    from ems.dp import soc_correction_kg
-    from ems.rules import make_controller
+    from ems.dp import fuel_at_start_soc_kg
     from sim.perturbations import heavier_train
-    plan = plans["duty1"][0]
-    planned = load_duty(CASES / "duties" / "duty1.toml")
-    duty = heavier_train(planned)
-    mpc = mpc_for(hybrid744, planned, plan=plan)
-    result = simulate(hybrid744, duty, mpc)
-    rep = mpc_report(hybrid744, result, mpc)
-    assert result.completed and rep["mpc_fallbacks"] == 0
-    for name in ("diesel-preferred", "battery-preferred"):
-        s = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
+    result, rep, rules = _perturbed(hybrid744, plans, "duty1", heavier_train)
+    for name, s in rules.items():
         assert result.summary()["duration_s"] <= s["duration_s"] * (1 + 1e-3), name
-        rule_kg = s["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - s["soc_end"])
-        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
+        assert rep["fuel_soc_corrected_kg"] < fuel_at_start_soc_kg(hybrid744, s), name
 
 
 def test_setpoint_generator_never_feeds_the_resistor():
     """With its trim flag set (the MPC sets it), the set-point path trims the generator request to the loads
-    plus what the battery may take (as the rules' charging does): in a braking of 1.2 MW with 1.0 MW of charge room the request is 0 (not the
-    negative bound), with 0.6 MW of room in a braking of 0.5 MW it is 0.1 MW, while motoring it is
-    untouched; the traction cap passes through; without the flag the request stands. (Exact: min and max
+    plus what the battery may take (as the rules' charging does): in a braking of 1.2 MW with 1.0 MW of
+    charge room the request is 0 (not the negative bound), with 0.6 MW of room in a braking of 0.5 MW it
+    is 0.1 MW, while motoring it is untouched; the traction cap passes through; without the flag the request stands. (Exact: min and max
     of given numbers.)"""
     from ems.base import (
         N_OBS,
@@ -159,23 +166,14 @@ def test_unplanned_stop_keeps_the_engine_off_the_resistor(hybrid744, plans):
     generator's torque follows a falling request within a step or two; before the trim 8.05 kWh went to the
     resistor in all, now about 3.2 kWh, the battery's charge limit in the unplanned braking), and the MPC
     is below both rules (SOC-corrected)."""
-    from ems.dp import soc_correction_kg
-    from ems.rules import make_controller
+    from ems.dp import fuel_at_start_soc_kg
     from sim.perturbations import extra_stop
-    plan = plans["duty1"][0]
-    planned = load_duty(CASES / "duties" / "duty1.toml")
-    duty = extra_stop(planned)
-    mpc = mpc_for(hybrid744, planned, plan=plan)
-    result = simulate(hybrid744, duty, mpc)
-    rep = mpc_report(hybrid744, result, mpc)
+    result, rep, rules = _perturbed(hybrid744, plans, "duty1", extra_stop)
     s = result.series
     both_kWh = float(np.sum(np.minimum(s["P_res_W"], s["P_gen_dc_W"]))) * result.dt_s / 3.6e6
-    assert result.completed and rep["mpc_fallbacks"] == 0
     assert both_kWh < 0.1
-    for name in ("diesel-preferred", "battery-preferred"):
-        r = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
-        rule_kg = r["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - r["soc_end"])
-        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
+    for name, r in rules.items():
+        assert rep["fuel_soc_corrected_kg"] < fuel_at_start_soc_kg(hybrid744, r), name
 
 
 def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
@@ -308,21 +306,12 @@ def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
     charging through the overdue waits for a departure that does not come. Resistor energy under 1 kWh: the
     duty as planned sends 0.04 kWh there (braking beyond the charge limit); a held clock that keeps showing
     the departure one step ahead sent 42 kWh (the battery full, the engine still at its best point)."""
-    from ems.dp import soc_correction_kg
-    from ems.rules import make_controller
+    from ems.dp import fuel_at_start_soc_kg
     from sim.perturbations import longer_dwells
-    plan = plans["duty8"][0]
-    planned = load_duty(CASES / "duties" / "duty8.toml")
-    duty = longer_dwells(planned)
-    mpc = mpc_for(hybrid744, planned, plan=plan)
-    result = simulate(hybrid744, duty, mpc)
-    rep = mpc_report(hybrid744, result, mpc)
-    assert result.completed and rep["mpc_fallbacks"] == 0
+    result, rep, rules = _perturbed(hybrid744, plans, "duty8", longer_dwells)
     assert result.summary()["resistor_kWh"] < 1.0
-    for name in ("diesel-preferred", "battery-preferred"):
-        s = simulate(hybrid744, duty, make_controller(name, hybrid744)).summary()
-        rule_kg = s["fuel_kg"] + soc_correction_kg(hybrid744, hybrid744.battery.soc_initial - s["soc_end"])
-        assert rep["fuel_soc_corrected_kg"] < rule_kg, name
+    for name, s in rules.items():
+        assert rep["fuel_soc_corrected_kg"] < fuel_at_start_soc_kg(hybrid744, s), name
 
 
 def test_perturbations_change_only_what_they_say(hybrid744):
