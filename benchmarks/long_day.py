@@ -1,5 +1,5 @@
 """A whole shunting day: duty 5 repeated for 24 hours (the train returning light to its siding between
-rounds, ``sim.duty.load_duty(..., repeat=N)``), about 870 000 steps at 0.1 s, with every strategy's time
+rounds, ``sim.cases.duties.load_duty(..., repeat=N)``), about 870 000 steps at 0.1 s, with every strategy's time
 and peak memory at several logging strides.
 
 Memory must grow with the logged steps only: the peak traced allocation (``tracemalloc``, which numpy
@@ -21,10 +21,10 @@ sys.path.insert(0, str(ROOT))
 
 
 def main():
-    from ems.rules import make_controller
-    from sim.cases import load_vehicle
+    from ems.rules.strategies import make_controller
+    from sim.cases.vehicles import load_vehicle
     from sim.channels import N_CHANNELS
-    from sim.duty import load_duty
+    from sim.cases.duties import load_duty
     from sim.simulator import simulate
 
     ap = argparse.ArgumentParser()

@@ -24,13 +24,13 @@ RULES = ("diesel-preferred", "battery-preferred")
 
 def duty_study(duty_path: str) -> dict:
     """NLP, MPC and both rules on one duty, nominal and with every perturbation."""
-    from ems.dp import fuel_at_start_soc_kg
-    from ems.mpc import mpc_for, mpc_report
-    from ems.optimize import plan_and_replay
-    from ems.rules import make_controller
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
-    from sim.perturbations import PERTURBATIONS
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    from ems.mpc.controller import mpc_for, mpc_report
+    from ems.optimal.optimize import plan_and_replay
+    from ems.rules.strategies import make_controller
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
+    from sim.cases.perturbations import PERTURBATIONS
     from sim.simulator import simulate
 
     vehicle = load_vehicle(VEHICLE)
@@ -52,10 +52,10 @@ def duty_study(duty_path: str) -> dict:
 
 
 def timing(duty_path: str, repeats: int):
-    from ems.mpc import mpc_for
-    from ems.optimize import plan_and_replay
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
+    from ems.mpc.controller import mpc_for
+    from ems.optimal.optimize import plan_and_replay
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
     from sim.simulator import simulate
     vehicle = load_vehicle(VEHICLE)
     duty = load_duty(duty_path)
@@ -97,7 +97,7 @@ def main():
                   f"{gap if r['case'] == 'nominal' else float('nan'):7.2f} {r['rules']['diesel-preferred']:10.3f} "
                   f"{r['rules']['battery-preferred']:10.3f} {'yes' if below else 'NO':>11s} {r['fallbacks']}")
         worst = max(gaps)
-        print("fuel: SOC-corrected to the start SOC (ems.dp.fuel_at_start_soc_kg); gap: MPC against the NLP plan, "
+        print("fuel: SOC-corrected to the start SOC (ems.optimal.dp.fuel_at_start_soc_kg); gap: MPC against the NLP plan, "
               "nominal duties (perfect preview)")
     print(f"mpc_median_ms={med:.2f} mpc_p99_ms={p99:.2f} worst_gap_pct={worst:.2f}")
 

@@ -14,10 +14,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ems.demand import reference_demand  # noqa: E402
-from ems.nlp import NlpOptions, optimize  # noqa: E402
-from sim.cases import load_vehicle  # noqa: E402
-from sim.duty import load_duty  # noqa: E402
+from ems.optimal.demand import reference_demand  # noqa: E402
+from ems.optimal.nlp import NlpOptions, optimize  # noqa: E402
+from sim.cases.vehicles import load_vehicle  # noqa: E402
+from sim.cases.duties import load_duty  # noqa: E402
 
 
 def main():

@@ -1,6 +1,6 @@
 """All benchmarks in one table: the simulator, NLP, DP and MPC speed benchmarks (each run alone, in its own
 process, one after the other, since they time themselves), then the optimality gaps on duty 5 of the NLP,
-the MPC and both rules to the lower bound (``ems.compare``, default steps). Every time is the median over
+the MPC and both rules to the lower bound (``ems.studies.compare``, default steps). Every time is the median over
 the benchmark's repeated runs. Prints one Markdown table (the README's performance section is its output).
 Usage: python benchmarks/run_all.py [--repeats N]
 """
@@ -32,7 +32,7 @@ def last_figures(script, *args) -> dict:
 
 
 def gaps(duty: str) -> dict:
-    from ems.compare import Setup, compare
+    from ems.studies.compare import Setup, compare
     setup = Setup(str(ROOT / "cases/vehicles/hybrid744.toml"), str(ROOT / "cases/vehicles/loco744.toml"))
     table = compare(setup, [duty], (*GAPS, "bound"), progress=False)
     d = table["duties"][0]

@@ -16,8 +16,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ems.compare import RULES  # noqa: E402
-from ems.sweep import sweep  # noqa: E402
+from ems.studies.compare import RULES  # noqa: E402
+from ems.studies.sweep import sweep  # noqa: E402
 
 
 def main():

@@ -12,7 +12,7 @@ set-point vector ``cs`` (indices ``SP_*``), which the compiled step uses until t
 engine on (1/0), generator DC power request [W], finished (1/0), and optionally an SOC above which the
 battery takes no more charge (0: none; the request is then trimmed to the loads plus what the battery
 may take, as the rules' charging does), a fallback flag: while it is set, the compiled
-battery-preferred rule (``ems.rules``) decides instead, with the controller's ``parameters()`` as its
+battery-preferred rule (``ems.rules.strategies``) decides instead, with the controller's ``parameters()`` as its
 parameters and ``cs[SP_RULE_STATE:]`` as its state, and a traction cap: the largest DC power [W] the
 traction chain may draw when motoring (``NO_CAP_W``: none; not applied while the fallback decides).
 And a trim flag: while it is set (and the fallback is not), the generator request is trimmed to the

@@ -11,8 +11,8 @@ import math
 import sys
 from pathlib import Path
 
-from ems.compare import STRATEGIES as COMPARE_STRATEGIES
-from sim.errors import CaseError
+from ems.studies.compare import STRATEGIES as COMPARE_STRATEGIES
+from sim.cases.errors import CaseError
 
 
 class UsageError(ValueError):
@@ -173,10 +173,10 @@ def _options(pairs):
 
 
 def cmd_simulate(args):
-    from ems.rules import make_controller
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
-    from sim.perturbations import PERTURBATIONS
+    from ems.rules.strategies import make_controller
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
+    from sim.cases.perturbations import PERTURBATIONS
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -214,8 +214,8 @@ def _mpc_run(args, vehicle, planned, duty):
     """``ems simulate --strategy mpc``: preview and terminal reference from the duty as planned."""
     import dataclasses
 
-    from ems.mpc import MpcOptions, mpc_for, mpc_report
-    from ems.nlp import NlpError
+    from ems.mpc.controller import MpcOptions, mpc_for, mpc_report
+    from ems.optimal.nlp import NlpError
     from sim.simulator import simulate
     if not vehicle.battery.present:
         raise UsageError(f"--strategy mpc: vehicle {vehicle.name!r} has no battery to split the power with")
@@ -245,10 +245,10 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
         out = Path(args.out)
         stem = f"{vehicle.name}_{duty.name}_{controller.name}"
         result.to_csv(out / f"{stem}.csv")
-        from sim.plots import write_figures
+        from ems.studies.plots import write_figures
         write_figures(result.series, out, stem)
     if args.json:
-        from ems.reproduce import dumps
+        from ems.studies.reproduce import dumps
         summary = result.summary()
         if extra:
             summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
@@ -268,8 +268,8 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
 
 def _planned(vehicle, duty, **kw):
     """The NLP plan and its replay; solver trouble and infeasible duties become a SolverError."""
-    from ems.nlp import NlpError
-    from ems.optimize import plan_and_replay
+    from ems.optimal.nlp import NlpError
+    from ems.optimal.optimize import plan_and_replay
     if not vehicle.battery.present:
         raise UsageError(f"vehicle {vehicle.name!r} has no battery: there is no engine/battery split to optimise")
     try:
@@ -283,12 +283,12 @@ def _planned(vehicle, duty, **kw):
 def cmd_optimize(args):
     if args.method != "nlp":
         return _cmd_dp_or_bound(args)
-    from ems.nlp import NlpOptions
-    from ems.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
-    from ems.reproduce import dumps
-    from ems.rules import make_controller
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
+    from ems.optimal.nlp import NlpOptions
+    from ems.optimal.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
+    from ems.studies.reproduce import dumps
+    from ems.rules.strategies import make_controller
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -304,7 +304,7 @@ def cmd_optimize(args):
         write_plan_csv(plan, out / f"{stem}_plan.csv")
         rule = simulate(vehicle, duty, make_controller("battery-preferred", vehicle))
         plot_plan_vs_rule(plan, replay, rule, out / f"{stem}_vs_battery-preferred.png")
-        from sim.plots import write_figures
+        from ems.studies.plots import write_figures
         write_figures(replay.series, out, f"{stem}_replay")
     if args.json:
         print(dumps({k: v for k, v in report.items()}))
@@ -326,13 +326,13 @@ def cmd_optimize(args):
 
 
 def _cmd_dp_or_bound(args):
-    from ems.bound import BoundError, lower_bound
-    from ems.demand import reference_demand
-    from ems.dp import DpError, DpOptions, solve
-    from ems.plan_follower import PlanFollower, replay_report
-    from ems.reproduce import dumps
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
+    from ems.optimal.bound import BoundError, lower_bound
+    from ems.optimal.demand import reference_demand
+    from ems.optimal.dp import DpError, DpOptions, solve
+    from ems.optimal.plan_follower import PlanFollower, replay_report
+    from ems.studies.reproduce import dumps
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -365,7 +365,7 @@ def _cmd_dp_or_bound(args):
 
 
 def cmd_reproduce(args):
-    from ems.reproduce import dumps, reproduce
+    from ems.studies.reproduce import dumps, reproduce
     cases = Path(args.cases)
     if not (cases / "vehicles").is_dir() or not (cases / "duties").is_dir():
         raise UsageError(f"--cases: {cases} has no vehicles/ and duties/ folders")
@@ -384,7 +384,7 @@ def cmd_reproduce(args):
 
 def _check_step(args):
     """--step must be a whole number of plant steps (--dt): the optimisers' intervals are made of them."""
-    from ems.demand import steps_per_interval
+    from ems.optimal.demand import steps_per_interval
     try:
         steps_per_interval(args.step, args.dt)
     except ValueError:
@@ -392,11 +392,11 @@ def _check_step(args):
 
 
 def cmd_compare(args):
-    from ems.compare import ON_BASELINE, Setup, compare, parse_strategies
-    from ems.compare_report import results_object, write_outputs
-    from ems.reproduce import dumps
-    from sim.cases import load_vehicle
-    from sim.duty import load_duty
+    from ems.studies.compare import ON_BASELINE, Setup, compare, parse_strategies
+    from ems.studies.compare_report import results_object, write_outputs
+    from ems.studies.reproduce import dumps
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
     try:
         strategies = parse_strategies(args.strategies)
     except ValueError as exc:
@@ -434,7 +434,7 @@ def cmd_compare(args):
               f"{': ' + ', '.join(incomplete) if incomplete else ''}; wrote {args.out}/report.md and report.html")
     return 1 if incomplete else 0
 
-# ---- ems sweep (ems.sweep): the component sizing study -----------------------------------------------
+# ---- ems sweep (ems.studies.sweep): the component sizing study -----------------------------------------------
 def _sweep_parser(sub):
     w = sub.add_parser("sweep", help="sizing study: battery and engine size against fuel, rules and the bound")
     w.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="base hybrid vehicle case (TOML)")
@@ -459,11 +459,11 @@ def _sweep_parser(sub):
 
 
 def cmd_sweep(args):
-    from ems.compare import parse_strategies
-    from ems.reproduce import dumps
-    from ems.scenario import SweepError
-    from ems.sweep import sweep
-    from sim.duty import load_duty
+    from ems.studies.compare import parse_strategies
+    from ems.studies.reproduce import dumps
+    from ems.studies.scenario import SweepError
+    from ems.studies.sweep import sweep
+    from sim.cases.duties import load_duty
     try:
         strategies = parse_strategies(args.strategies)
     except ValueError as exc:
@@ -486,7 +486,7 @@ def cmd_sweep(args):
         return 1 if failed else 0
     print(f"{res['scenarios']} scenarios x {len(res['duties'])} duties x {len(res['strategies'])} strategies: "
           f"ran {res['ran']}, {res['resumed']} already in {args.out}/results.csv ({res['wall_s']:.1f} s)")
-    from ems.sweep import totals
+    from ems.studies.sweep import totals
     for t in totals(res["rows"]):
         gap = t["gap_bound_pct"]
         print(f"  {t['scenario']:<44s} {t['strategy']:<18s} {_fmt(t['fuel_kg'], ' kg', 3):>10s}"

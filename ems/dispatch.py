@@ -26,8 +26,8 @@ from ems.base import (
     SP_TRAC_CAP,
     SP_TRIM,
 )
-from ems.plan_follower import plan_decide
-from ems.rules import (
+from ems.optimal.plan_follower import plan_decide
+from ems.rules.strategies import (
     battery_preferred_decide,
     bus_takes_W,
     charge_cap_W,

@@ -22,10 +22,10 @@ def _compiled_cache_dir() -> str:
     here = _Path(__file__).resolve().parent
     digest = _hashlib.sha256()
     for pkg in (here, here.parent / "ems"):
-        for f in sorted(pkg.glob("*.py")):
+        for f in sorted(pkg.rglob("*.py")):
             text = f.read_bytes()
             if b"numba" in text or b"xp_numba" in text or b"@equation" in text:  # compiled code only
-                digest.update(f.name.encode())
+                digest.update(str(f.relative_to(here.parent)).encode())
                 digest.update(text)
     root = _Path(_os.environ.get("HYBRID_SHUNTER_CACHE", _Path.home() / ".cache" / "hybrid-shunter"))
     return str(root / f"numba-{digest.hexdigest()[:16]}")

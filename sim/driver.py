@@ -5,7 +5,7 @@ For a distance-based duty the control reads the static speed limits of the curre
 position of its stop. It brakes when the deceleration needed to meet the stop or a lower limit ahead
 reaches the service deceleration ``b``; that deceleration is recomputed every step as
 ``v^2 / (2 d)``, which for the constant deceleration of a step lands the train on the stop exactly
-(``sim.vehicle.step_kinematics``). Between accelerating and braking the train coasts until its speed
+(``sim.components.vehicle.step_kinematics``). Between accelerating and braking the train coasts until its speed
 has fallen by the coasting band (at most a quarter of the limit), then accelerates again (a band of
 0 holds the speed: cruising).
 For a speed trace the control asks for the trace's speed at the end of the step.
@@ -15,7 +15,7 @@ Modes: 0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising.
 import numba
 import numpy as np
 
-from sim.duty import KIND_TRACE
+from sim.cases.duties import KIND_TRACE
 
 STANDING, ACCEL, COAST, BRAKE, CRUISE = 0, 1, 2, 3, 4
 TRACE_WAGON_KG = 40000.0  # estimate: mean mass of a hauled wagon, to count vehicles of a traced train

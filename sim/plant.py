@@ -31,13 +31,13 @@ import numba
 from ems.base import (OBS_DT, OBS_DUTY_DONE, OBS_ENGINE_ON, OBS_MODE, OBS_MOVE, OBS_OMEGA, OBS_P_CH_MAX,
                       OBS_P_DIS_MAX, OBS_P_GEN_MAX, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_T, OBS_V)
 from ems.dispatch import decide
-from sim import aux as aux_eq
-from sim import battery as bat_eq
-from sim import engine as eng_eq
-from sim import engine_control as ctl_eq
-from sim import generator as gen_eq
-from sim import motor as mot_eq
-from sim import vehicle as veh_eq
+from sim.components import aux as aux_eq
+from sim.components import battery as bat_eq
+from sim.components import engine as eng_eq
+from sim.components import engine_control as ctl_eq
+from sim.components import generator as gen_eq
+from sim.components import motor as mot_eq
+from sim.components import vehicle as veh_eq
 from sim.channels import *  # noqa: F401,F403  (CH_* column constants)
 from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
 from sim.state import *  # noqa: F401,F403  (index constants only)

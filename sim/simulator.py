@@ -73,7 +73,7 @@ def _initial_state(vehicle, controller):
     st[S_OMEGA] = vehicle.engine.idle_speed_radps if on else 0.0
     bat = vehicle.battery
     if bat.present:
-        from sim import battery as bat_eq
+        from sim.components import battery as bat_eq
         st[S_SOC] = bat.soc_initial
         st[S_U_DC] = bat_eq.open_circuit_V(bat.soc_initial, bat)
     else:

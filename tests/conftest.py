@@ -9,7 +9,7 @@ DUTIES = sorted((CASES / "duties").glob("duty*.toml"))
 
 def write_duty(tmp_path, body, name="case"):
     """A duty file written from ``body`` (its TOML without the name) and loaded."""
-    from sim.duty import load_duty
+    from sim.cases.duties import load_duty
     p = tmp_path / f"{name}.toml"
     p.write_text(f'name = "{name}"\n' + body)
     return load_duty(p)
@@ -26,13 +26,13 @@ def one_string(vehicle):
 
 @pytest.fixture(scope="session")
 def loco744():
-    from sim.cases import load_vehicle
+    from sim.cases.vehicles import load_vehicle
     return load_vehicle(CASES / "vehicles" / "loco744.toml")
 
 
 @pytest.fixture(scope="session")
 def hybrid744():
-    from sim.cases import load_vehicle
+    from sim.cases.vehicles import load_vehicle
     return load_vehicle(CASES / "vehicles" / "hybrid744.toml")
 
 
@@ -40,9 +40,9 @@ def hybrid744():
 def plans(hybrid744):
     """The NLP plan and its replay on every shipped duty, with both hybrid rules' runs (about 15 s a duty);
     shared by the NLP and the DP/bound tests."""
-    from ems.optimize import plan_and_replay
-    from ems.rules import make_controller
-    from sim.duty import load_duty
+    from ems.optimal.optimize import plan_and_replay
+    from ems.rules.strategies import make_controller
+    from sim.cases.duties import load_duty
     from sim.simulator import simulate
     out = {}
     for path in DUTIES:

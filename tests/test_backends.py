@@ -5,7 +5,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from sim import aux, battery, engine, engine_control, generator, motor, vehicle, xp_casadi, xp_numpy
+from sim import xp_casadi, xp_numpy
+from sim.components import aux, battery, engine, engine_control, generator, motor, vehicle
 from sim.backend import _REGISTRY, on
 
 RNG = np.random.default_rng(7)

@@ -7,7 +7,7 @@ exit code 2 and no traceback (issue 8, "Case files").
   process with numpy and numba); one file of each kind also runs as a real ``python -m ems.cli``.
 * Property tests (hypothesis) make more: a shipped duty, vehicle, engine, trace or map with one field
   changed to a wrong type, a value out of its declared range (fields and ranges come from the schema
-  itself, ``sim.cases.VEHICLE`` / ``ENGINE``, ``sim.duty.DUTY``) or an unknown key must raise ``CaseError``
+  itself, ``sim.cases.vehicles.VEHICLE`` / ``ENGINE``, ``sim.cases.duties.DUTY``) or an unknown key must raise ``CaseError``
   naming the file and that field; a valid change must still load; any corruption must give a load or a ``CaseError``, never
   another exception.
 """
@@ -27,10 +27,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ems.cli import main
-from sim.cases import ENGINE, VEHICLE, load_engine, load_vehicle, read_bsfc_map
-from sim.duty import DUTY, load_duty
-from sim.errors import CaseError
-from sim.schema import Choice, Int, Interval, Num, Numbers, Profile, Table, Tables, Text, leaves, show
+from sim.cases.vehicles import ENGINE, VEHICLE, load_engine, load_vehicle, read_bsfc_map
+from sim.cases.duties import DUTY, load_duty
+from sim.cases.errors import CaseError
+from sim.cases.schema import Choice, Int, Interval, Num, Numbers, Profile, Table, Tables, Text, leaves, show
 from tests.conftest import CASES, ROOT
 
 BAD = ROOT / "tests" / "bad_cases"
@@ -106,7 +106,7 @@ def test_the_command_line_says_the_same(case):
 
 
 def test_a_closed_stretch_loads_and_the_track_has_no_end(tmp_path):
-    """Project decisions in sim.duty: a 0 km/h limit is a closed stretch that loads (the simulator reports
+    """Project decisions in sim.cases.duties: a 0 km/h limit is a closed stretch that loads (the simulator reports
     it); the last breakpoints hold beyond them, so a stop past them lies on the track."""
     p = tmp_path / "closed.toml"
     p.write_text('name = "closed"\n[track]\ngrade = [[0.0, 0.0]]\nspeed_limit = [[0.0, 20.0], [300.0, 0.0], '

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from ems.compare import STRATEGIES, gap_pct, summarise, tabulate
-from ems.parallel import run_calls
+from ems.studies.compare import STRATEGIES, gap_pct, summarise, tabulate
+from ems.studies.parallel import run_calls
 from tests.conftest import CASES, ROOT
 
 # A coarse run keeps the test quick (about 15 s on 2 cores): plant step 0.5 s, decisions every 5 s.
@@ -66,7 +66,7 @@ def test_the_numbers_obey_the_physics_of_the_comparison(report):
     for s in HYBRID:
         assert by[s]["fuel_soc_corrected_kg"] > bound, s
         assert by[s]["gap_bound_pct"] > 0.0
-    # the DP is the global optimum on its grid: at most its grid error (0.6 % at 301 SOC points, ems.dp) above
+    # the DP is the global optimum on its grid: at most its grid error (0.6 % at 301 SOC points, ems.optimal.dp) above
     # the NLP's local optimum of the same problem
     assert by["dp"]["optimiser_kg"] <= 1.006 * by["nlp"]["optimiser_kg"]
     # the diesel without a battery burns the most, diesel-preferred the most of the hybrid rules (paper, Fig. 29)

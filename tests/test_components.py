@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from sim import battery, engine, generator, motor, vehicle
-from sim.cases import read_bsfc_map
+from sim.components import battery, engine, generator, motor, vehicle
+from sim.cases.vehicles import read_bsfc_map
 from tests.conftest import CASES
 
 RPM = math.pi / 30

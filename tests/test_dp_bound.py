@@ -4,11 +4,11 @@ import itertools
 import numpy as np
 import pytest
 
-from ems.bound import lower_bound
-from ems.demand import Demand
-from ems.dp import DpOptions, solve
+from ems.optimal.bound import lower_bound
+from ems.optimal.demand import Demand
+from ems.optimal.dp import DpOptions, solve
 
-DP_GRID_TOL = 0.002  # the DP's grid error: 601 -> 1201 SOC points moves its fuel by 0.1 % (ems.dp)
+DP_GRID_TOL = 0.002  # the DP's grid error: 601 -> 1201 SOC points moves its fuel by 0.1 % (ems.optimal.dp)
 
 
 def test_bound_below_dp_below_nlp_below_rules_on_every_duty(plans, hybrid744):
@@ -30,8 +30,8 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
     100 kW-minutes, and the capacity is chosen so that this is exactly one grid step (0.009). Then the DP's
     linear interpolation is exact, and its optimum equals the cheapest of all 4^6 control sequences that end
     within one step of the start (to float rounding)."""
-    from ems import dp as dp_mod
-    from sim import battery as bat_eq
+    from ems.optimal import dp as dp_mod
+    from sim.components import battery as bat_eq
     from sim import xp_numpy
     from sim.backend import on
     step_j = 100e3 * 60.0
@@ -74,7 +74,7 @@ def test_dp_grid_refinement_moves_the_fuel_little(plans, hybrid744):
 
 
 def test_a_coarser_bound_is_lower(plans, hybrid744):
-    """Merging intervals keeps the relaxation a bound and weakens it (ems.bound): block 10 <= block 5."""
+    """Merging intervals keeps the relaxation a bound and weakens it (ems.optimal.bound): block 10 <= block 5."""
     demand = plans["duty5"][0].demand
     b10, b5 = (lower_bound(hybrid744, demand, block=m).lower_bound_kg for m in (10, 5))
     assert b10 <= b5 * (1 + 1e-9)

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from ems.rules import BatteryPreferred, Conventional, make_controller
+from ems.rules.strategies import BatteryPreferred, Conventional, make_controller
 from sim.channels import INDEX
-from sim.duty import load_duty
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from sim.state import STALLED, S_STATUS
 from tests.conftest import CASES, one_string, write_duty

@@ -1,4 +1,4 @@
-"""A shift of repeated duties (``sim.shift``) and a long run's memory: it grows with the logged steps only."""
+"""A shift of repeated duties (``sim.cases.shift``) and a long run's memory: it grows with the logged steps only."""
 import subprocess
 import sys
 import tracemalloc
@@ -6,8 +6,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from ems.rules import make_controller
-from sim.duty import load_duty
+from ems.rules.strategies import make_controller
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES, ROOT
 

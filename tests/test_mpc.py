@@ -1,4 +1,4 @@
-"""The receding-horizon controller (ems.mpc) in closed loop, its QP's plant model, the preview clock and
+"""The receding-horizon controller (ems.mpc.controller) in closed loop, its QP's plant model, the preview clock and
 the duty perturbations."""
 import json
 import math
@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from ems.mpc import Mpc, MpcOptions, mpc_for, mpc_report
-from sim.duty import load_duty
+from ems.mpc.controller import Mpc, MpcOptions, mpc_for, mpc_report
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES, DUTIES
 
@@ -98,9 +98,9 @@ def test_traction_cap_follows_the_reference_run(hybrid744, plans):
 
 
 def _perturbed(hybrid744, plans, name, perturb):
-    """The MPC previewing duty ``name`` as planned, run on it perturbed by ``perturb`` (sim.perturbations);
+    """The MPC previewing duty ``name`` as planned, run on it perturbed by ``perturb`` (sim.cases.perturbations);
     and both rules' summaries on the same perturbed duty. The MPC run must complete without a fallback."""
-    from ems.rules import make_controller
+    from ems.rules.strategies import make_controller
     plan = plans[name][0]
     planned = load_duty(CASES / "duties" / f"{name}.toml")
     duty = perturb(planned)
@@ -118,8 +118,8 @@ def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
     power; the catch-up gives it more as it falls behind, so it finishes duty 1 no later than the
     battery-preferred rule, uncapped, does on the same heavier duty (0.1 %, as for the nominal duties:
     the cap works per control step), and on less fuel than both rules (SOC-corrected)."""
-    from ems.dp import fuel_at_start_soc_kg
-    from sim.perturbations import heavier_train
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    from sim.cases.perturbations import heavier_train
     result, rep, rules = _perturbed(hybrid744, plans, "duty1", heavier_train)
     for name, s in rules.items():
         assert result.summary()["duration_s"] <= s["duration_s"] * (1 + 1e-3), name
@@ -166,8 +166,8 @@ def test_unplanned_stop_keeps_the_engine_off_the_resistor(hybrid744, plans):
     generator's torque follows a falling request within a step or two; before the trim 8.05 kWh went to the
     resistor in all, now about 3.2 kWh, the battery's charge limit in the unplanned braking), and the MPC
     is below both rules (SOC-corrected)."""
-    from ems.dp import fuel_at_start_soc_kg
-    from sim.perturbations import extra_stop
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    from sim.cases.perturbations import extra_stop
     result, rep, rules = _perturbed(hybrid744, plans, "duty1", extra_stop)
     s = result.series
     both_kWh = float(np.sum(np.minimum(s["P_res_W"], s["P_gen_dc_W"]))) * result.dt_s / 3.6e6
@@ -180,7 +180,7 @@ def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
     """OSQP limited to one iteration never solves: every control step falls back, is counted and logged with
     OSQP's status, and the run is the battery-preferred rule's own, step for step up to the end of the duty
     (the fallback runs the compiled rule at every plant step)."""
-    from ems.rules import make_controller
+    from ems.rules.strategies import make_controller
     plan = plans["duty7"][0]
     duty = load_duty(CASES / "duties" / "duty7.toml")
     mpc = Mpc(hybrid744, plan.demand, plan.soc, MpcOptions(qp_max_iter=1))
@@ -200,8 +200,8 @@ def test_qp_battery_model_is_the_simulators(hybrid744):
     """The QP's battery rollout (CasADi, eqs. 11-12) equals the simulator's compiled equations step by step
     (1e-12: the same code on two backends), and its derivative matches a finite difference (1e-6 relative:
     central difference of a smooth function at 1 W)."""
-    from ems.casadi_plant import battery_rollout
-    from sim import battery as bat
+    from ems.optimal.casadi_plant import battery_rollout
+    from sim.components import battery as bat
     b = hybrid744.battery
     p = np.array([300e3, -200e3, 50e3, 800e3, -600e3])
     dt = np.array([1.0, 1.0, 10.0, 2.0, 5.0])
@@ -222,9 +222,9 @@ def test_fuel_segments_bound_the_generator_set(hybrid744):
     """The QP's fuel model: its chord through the off point is exact at the best point and below the true
     curve elsewhere (the convex envelope), and the quadratic above the knee stays within 2 % of the curve up to
     97 % of the maximum power (least squares of a smooth convex curve over 75 kW); in the steep last few kW
-    (where the full-load curve bends, see ems.casadi_plant) it underestimates by up to 8 %."""
-    from ems.best_point import steady_points
-    from ems.mpc_qp import QpModel
+    (where the full-load curve bends, see ems.optimal.casadi_plant) it underestimates by up to 8 %."""
+    from sim.components.genset import steady_points
+    from ems.mpc.qp import QpModel
     m = QpModel.for_vehicle(hybrid744)
     f = m.free
     p = np.linspace(5e3, m.p_max_W, 200)
@@ -242,8 +242,8 @@ def test_fuel_segments_bound_the_generator_set(hybrid744):
 def test_preview_clock_follows_the_train_not_the_wall_clock(hybrid744):
     """Standing longer than planned holds the reference clock one control step before the departure; moving,
     the reference time is where the reference train was at that distance; an unplanned stop holds it."""
-    from ems.demand import reference_demand
-    from ems.preview import PreviewClock
+    from ems.optimal.demand import reference_demand
+    from ems.mpc.preview import PreviewClock
     d = reference_demand(hybrid744, load_duty(CASES / "duties" / "duty5.toml"))
     clock = PreviewClock(d, hold_s=1.0)
     assert clock.reference_time(0.0, 0.0, True) == 0.0  # the clock counts the standing from its first call
@@ -263,9 +263,9 @@ def test_overdue_wait_defers_the_departure_in_the_preview(hybrid744):
     departure and expects as much standing again as the wait has overrun; the preview is standing for that
     long (no traction, the stop's aux demand), then the reference from the held time, and the horizon's
     end maps to the reference time after the wait. An unplanned stop is overdue from its first moment."""
-    from ems.demand import reference_demand
-    from ems.mpc_qp import horizon_edges
-    from ems.preview import DemandPreview, PreviewClock, expected_wait_s
+    from ems.optimal.demand import reference_demand
+    from ems.mpc.qp import horizon_edges
+    from ems.mpc.preview import DemandPreview, PreviewClock, expected_wait_s
     d = reference_demand(hybrid744, load_duty(CASES / "duties" / "duty5.toml"))
     clock, preview = PreviewClock(d, hold_s=1.0), DemandPreview(d)
     held = d.departures_s[0] - 1.0
@@ -306,8 +306,8 @@ def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
     charging through the overdue waits for a departure that does not come. Resistor energy under 1 kWh: the
     duty as planned sends 0.04 kWh there (braking beyond the charge limit); a held clock that keeps showing
     the departure one step ahead sent 42 kWh (the battery full, the engine still at its best point)."""
-    from ems.dp import fuel_at_start_soc_kg
-    from sim.perturbations import longer_dwells
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    from sim.cases.perturbations import longer_dwells
     result, rep, rules = _perturbed(hybrid744, plans, "duty8", longer_dwells)
     assert result.summary()["resistor_kWh"] < 1.0
     for name, s in rules.items():
@@ -317,8 +317,8 @@ def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
 def test_perturbations_change_only_what_they_say(hybrid744):
     """+20 % hauled mass, +50 % dwells, and an unplanned stop that splits the longest movement in two
     halves of the same length; the perturbed duties still run to the end with a rule."""
-    from ems.rules import make_controller
-    from sim.perturbations import extra_stop, heavier_train, longer_dwells
+    from ems.rules.strategies import make_controller
+    from sim.cases.perturbations import extra_stop, heavier_train, longer_dwells
     duty = load_duty(CASES / "duties" / "duty5.toml")
     a = duty.arrays
     h = heavier_train(duty).arrays

@@ -1,16 +1,16 @@
-"""The fuel-optimal split (``ems.nlp``): an analytic optimum, the envelope against the plant, every duty
+"""The fuel-optimal split (``ems.optimal.nlp``): an analytic optimum, the envelope against the plant, every duty
 against the rules, and the replay of every plan in the simulator."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from ems.casadi_plant import plant_functions
-from ems.demand import Demand
-from ems.nlp import NlpError, NlpOptions, SplitProblem, start_fuel_kg
-from ems.optimize import plan_and_replay
-from ems.plan_follower import FUEL_TOL, SOC_TOL
-from sim.duty import load_duty
+from ems.optimal.casadi_plant import plant_functions
+from ems.optimal.demand import Demand
+from ems.optimal.nlp import NlpError, NlpOptions, SplitProblem, start_fuel_kg
+from ems.optimal.optimize import plan_and_replay
+from ems.optimal.plan_follower import FUEL_TOL, SOC_TOL
+from sim.cases.duties import load_duty
 from tests.conftest import one_string
 
 
@@ -75,9 +75,9 @@ def test_start_fuel_is_the_rotor_spin_up(hybrid744):
 
 def test_integer_plan_beats_both_rules_on_every_duty(plans, hybrid744):
     """At the same end SOC (the rules end at 95 % to within their charge cap; their fuel is corrected by the
-    SOC difference, recharged at the best point: ``ems.dp.soc_correction_kg``), the integer-feasible plan
+    SOC difference, recharged at the best point: ``ems.optimal.dp.soc_correction_kg``), the integer-feasible plan
     burns no more than either rule; and the relaxation no more than the integer plan."""
-    from ems.dp import soc_correction_kg
+    from ems.optimal.dp import soc_correction_kg
     for name, (plan, _, report, rules) in plans.items():
         assert report["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), name
         assert plan.soc[-1] == pytest.approx(hybrid744.battery.soc_initial, abs=1e-6)

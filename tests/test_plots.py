@@ -1,4 +1,4 @@
-"""Smoke tests of sim.plots on a synthetic duty (no simulator needed)."""
+"""Smoke tests of ems.studies.plots on a synthetic duty (no simulator needed)."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from matplotlib.image import imread
 
 from sim.channels import CHANNELS
-from sim.plots import decimate, plot_run, stops, write_figures
+from ems.studies.plots import decimate, plot_run, stops, write_figures
 
 DT = 1.0
 

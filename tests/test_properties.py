@@ -24,9 +24,10 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from sim import aux, battery, engine, engine_control, generator, motor, xp_numpy
+from sim import xp_numpy
+from sim.components import aux, battery, engine, engine_control, generator, motor
 from sim.backend import on
-from sim.cases import load_vehicle
+from sim.cases.vehicles import load_vehicle
 from tests.conftest import CASES
 
 VEHICLES = ["hybrid744", "loco744"]

@@ -4,9 +4,9 @@ import json
 import pytest
 
 from ems.cli import main
-from ems.rules import make_controller
-from sim.cases import load_vehicle
-from sim.duty import load_duty
+from ems.rules.strategies import make_controller
+from sim.cases.vehicles import load_vehicle
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES
 

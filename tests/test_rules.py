@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from ems.best_point import best_charging_power_W, charging_points
-from ems.rules import make_controller
-from sim.duty import load_duty
+from sim.components.genset import best_charging_power_W, charging_points
+from ems.rules.strategies import make_controller
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from ems.rules import Conventional
-from sim.duty import load_duty
+from ems.rules.strategies import Conventional
+from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES, DUTIES, write_duty
 
@@ -158,7 +158,7 @@ class _ConstantSetPoint:
 def test_set_point_controller_runs_python_every_control_step(hybrid744, duty5):
     """The Python hook: called once per control step of 1 s, and the run equals the compiled plan follower
     with the same constant plan (no SOC correction to speak of: tau = 1e30 s; no traction cap) to rounding."""
-    from ems.plan_follower import PlanFollower
+    from ems.optimal.plan_follower import PlanFollower
     c = _ConstantSetPoint(60e3)
     a = simulate(hybrid744, duty5, c)
     n = int(a.summary()["duration_s"]) + 2

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from conftest import CASES, ROOT
-from ems.scenario import MASS_LIMIT_T, SweepError, label, make_scenario, parse_set, write_toml
-from ems.sweep import JOURNAL, KEY, read_journal, run_scenario_task, sweep
+from ems.studies.scenario import MASS_LIMIT_T, SweepError, label, make_scenario, parse_set, write_toml
+from ems.studies.sweep import JOURNAL, KEY, read_journal, run_scenario_task, sweep
 
 VEHICLE = str(CASES / "vehicles" / "hybrid744.toml")
 DUTY = str(CASES / "duties" / "duty7.toml")
@@ -54,8 +54,8 @@ def test_a_field_of_the_engine_file_is_swept_through_an_engine_file_of_the_scena
     """``engine_file.idle_fuel_lph=1,4``: each scenario's vehicle names its own engine file, the base engine's
     with that one field changed; the loaded engines' idle fuel (the zero-torque column at idle speed)
     differs by the factor of 4, everything else of the vehicle the same."""
-    from ems.sweep import build_scenarios
-    from sim.cases import load_vehicle
+    from ems.studies.sweep import build_scenarios
+    from sim.cases.vehicles import load_vehicle
     axes, scenarios = build_scenarios(VEHICLE, ["engine_file.idle_fuel_lph=1,4"], tmp_path)
     assert [s.assignments for s in scenarios] == [{"engine_file.idle_fuel_lph": 1.0}, {"engine_file.idle_fuel_lph": 4.0}]
     engines = [tomllib.loads(Path(tomllib.loads(Path(s.file).read_text())["engine"]["file"]).read_text())

@@ -1,0 +1,339 @@
+"""Receding-horizon controller: a QP over the preview of the duty every control step, in closed loop.
+
+Every ``control_dt_s`` (default 1 s; the plant steps at 0.1 s in between) the controller
+
+1. finds where the real run is in the reference run (``ems.mpc.preview.PreviewClock``) and takes the preview
+   of the demand over the horizon (default 120 s) from there; in a wait that has overrun the reference
+   dwell, after the standing still the clock expects first (below);
+2. solves the QP of ``ems.mpc.qp`` from the measured SOC: the generator set's power over the horizon with
+   the engine's state relaxed wherever it is still free, the battery linearised along the predicted
+   trajectory, and a terminal cost that prices stored energy at the best point's fuel per DC joule and
+   pulls the SOC at the horizon's end to the offline optimum's SOC at that point of the duty (the NLP
+   plan's SOC trajectory, ``ems.optimal.nlp``; with the horizon covering the whole duty, the terminal SOC of the
+   duty);
+3. rounds the relaxed engine schedule into engine on/off (below), caps the traction at the reference
+   run's power unless the train has fallen behind its speed ("Driving the previewed run"), applies the
+   first step, and repeats.
+
+Engine on/off: relaxation, rounding by blocks, minimum on-time
+-------------------------------------------------------------
+Where the engine's state is free, the QP's fuel is the envelope through the off point: it runs the engine
+a share ``g1 / P_best`` of an interval at the best point. The rounding is sum-up rounding (as the NLP's,
+``ems.optimal.nlp``) taken in closed loop over the next block (``block_s``, 30 s, or the minimum on-time if longer):
+
+* an engine that is off starts when the relaxed share over the next block reaches ``share_on`` (0.5: half
+  a block of best-point running is wanted now), or when the battery alone cannot serve the demand within
+  the engine's start-and-ramp lead time; it then runs a whole block, during which the QP sees it as
+  committed (idle fuel plus the running envelope) and sets its power;
+* after its block a running engine stays on while the share is at least ``share_stay`` (0.4, lower than
+  ``share_on``: a start costs the rotor's spin-up, hysteresis avoids chattering) and stops otherwise;
+* while it runs uncommitted it delivers at least the best point;
+* a start the relaxed plan asks for is taken only if the QP with the block committed sends no more braking
+  energy to the resistor than the relaxed one (``DUMP_TOL_J``): near full charge the battery takes less
+  (its charge derating above 95 % SOC), and a block just before a braking would waste the recuperation.
+
+The measured SOC closes the loop: energy the rounding withheld shows up in the next QP as a larger
+share. A block started at a share of 0.5 delivers on average half a block more than the relaxed plan
+asked for, so the SOC would ride that much above the optimum's, where the charge derating loses
+recuperation (on duty 5 this alone cost 4 % of fuel); the terminal reference is lowered by half a block's
+energy at the best point to centre it. The user's minimum on-time is respected because a block is never
+cut short (a fallback step excepted: the rule has the same minimum on-time).
+
+After the duty the engine charges to the terminal SOC at the best point and the run ends there, as the
+rules' runs do, so that all strategies are compared at the same end SOC.
+
+Overdue waits
+-------------
+When the real train stands longer than the reference dwell, its departure is unknown. The clock is held
+one control step before the reference departure, and the preview inserts the standing still that the
+clock expects (``ems.mpc.preview.expected_wait_s``: as long again as the wait has overrun so far) before the
+departure. The relaxed plan, and with it the block share, the decision to start or keep the engine and
+the block check, sees that wait; the terminal reference is the optimum's SOC at the reference time the
+horizon's end then shows (``PreviewPosition.reference_time_at``). Readiness does not wait: must-on is
+judged against the departure one control step ahead, since it may still come at any moment. (Before,
+the held clock showed the departure one step ahead for the whole wait: the next block always held the
+departure's demand, the engine ran through the wait at the best point or above, filled the battery and
+sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh, and 24.5 kg of
+fuel against the battery-preferred rule's 16.3 kg; with the wait, 15.4 kg.)
+
+Driving the previewed run
+-------------------------
+The controller splits the power; the train control drives. But the split changes the driving: with the
+engine on, the bus offers the traction more than the reference run's battery alone, so the train would
+accelerate harder than the run the preview and the offline optimum describe, reach higher speeds on short
+movements and brake from them. On duty 1 that cost 3.6 % of fuel against the NLP optimum (12 % more
+``sum P^2`` in the battery); on duty 3 with the heavier train it put the MPC above the battery-preferred
+rule. The plan follower (``ems.optimal.plan_follower``) caps traction at the reference run's power for the same
+reason. The MPC does so too, and gives the cap back where the train falls behind the previewed speed
+(a heavier train, a start after an unplanned stop): for the next control step the traction's DC power is
+capped at (``traction_cap_W``)
+
+    P_cap = max P_ref over [tau, tau + control step] + catch_up_gain * P_rated * max(v_ref - v, 0) / max(v_ref, 1 m/s)
+
+with ``v_ref`` the reference run's speed at the same place (the preview clock's ``tau``) and ``P_rated`` the
+motors' rated power; where the reference run does not motor in that step (it coasts or brakes) there is
+no cap. With perfect preview the train drives the reference run (the MPC's duty lasts as long as the
+battery-preferred rule's); a train that cannot keep the reference's speed on the reference's power gets
+more, in proportion to how far behind it is: with ``catch_up_gain`` 3, a third of the rated power per
+10 % of speed, the bus's whole power a third behind. Measured on the heavier duties (``benchmarks/
+mpc_speed.py``): gain 10 let the heavier train on duty 3 take the engine's power early and reach higher
+speeds, 16.25 kg against the battery-preferred rule's 16.18 kg; gain 3 gives 16.10 kg and 2 s more on
+its 5667-s duty. No cap where the reference does not motor: a cap of zero there kept a heavier train that
+was still accelerating, a few tenths of a km/h short of its limit, coasting where the reference, having
+touched the limit, had begun its long gentle braking to the next lower limit (the train control's braking
+hysteresis, ``sim.driver``); it then ran down the grade faster than the reference and braked later and
+harder, into the resistor (duty 1 heavier, gain 10: 7.3 kWh there, 17.0 kg against the rule's
+15.9 kg). ``follow_reference=False`` drives as the rules do.
+
+A braking the preview does not show (an unplanned stop) can find the engine in a block committed on the
+nominal preview. The MPC sets the set-point path's trim flag (``ems.base``, ``SP_TRIM``): the generator
+is trimmed to what the bus can take, so the engine idles through it instead of feeding the resistor. On
+duty 1 with the unplanned stop the resistor took 8.05 kWh without the trim (21.33 kg, above the
+battery-preferred rule's 20.96 kg) and 3.2 kWh with it (20.29 kg).
+
+Solver trouble
+--------------
+Every QP's OSQP status is kept. A warm-started QP that is not ``solved`` is solved once more from a cold
+start (ADMM can be led astray by a warm start after the preview jumps; counted in ``qp_retries``). A QP
+that is still not ``solved`` (infeasible, iteration limit, inaccurate, a non-finite answer) hands that
+control step to the battery-preferred rule (``ems.rules.strategies``), compiled, at
+every plant step; the step is counted in ``mpc_fallbacks`` and logged with its time and status.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ems.base import (
+    KIND_SETPOINT,
+    N_SP,
+    NO_CAP_W,
+    SP_FALLBACK,
+    SP_FINISHED,
+    SP_ON,
+    SP_REQUEST,
+    SP_SOC_CAP,
+    SP_TRAC_CAP,
+    SP_TRIM,
+)
+from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
+from ems.mpc.preview import DemandPreview, PreviewClock
+from ems.rules.strategies import BatteryPreferred
+from sim.driver import STANDING
+from sim.state import S_DUTY_DONE, S_ENGINE_ON, S_MODE, S_S, S_SOC, S_T, S_V
+
+DUMP_TOL_J = 0.01 * 3.6e6  # a block may cost this much more braking energy in the resistor (0.01 kWh)
+MUST_ON_SHARE = 0.98   # the battery alone cannot serve a demand above this share of its discharge limit
+
+
+@dataclass(frozen=True)
+class MpcOptions:
+    horizon_s: float = 120.0     # preview; math.inf: the whole duty (and its end)
+    control_dt_s: float = 1.0
+    fine_s: float = 30.0         # the horizon's first part at the control step, then coarse_s intervals
+    coarse_s: float = 10.0
+    block_s: float = 30.0        # shortest engine run of the rounding
+    min_on_s: float = 0.0        # the user's minimum on-time (blocks are at least this long)
+    share_on: float = 0.5
+    share_stay: float = 0.4
+    tracking_pp: float = 10.0    # SOC deviation at the horizon's end that doubles the price of energy
+    eps: float = 1e-5            # OSQP's absolute and relative tolerance
+    qp_max_iter: int = 10000     # OSQP iterations; 4000 left two QPs after a departure "solved inaccurate"
+                                 # on perturbed duties 5 and 6 (fallbacks), 10000 solves them; easy QPs stop early
+    soc_end: float | None = None  # terminal SOC of the duty (default: the battery's start SOC)
+    follow_reference: bool = True  # cap traction at the reference run's power where the train keeps its speed
+    catch_up_gain: float = 3.0   # traction power added per relative speed deficit, in rated traction powers
+
+
+@dataclass
+class MpcLog:
+    """What the controller did: per QP the wall time and status; the fallback steps."""
+    qp_ms: list = field(default_factory=list)
+    build_ms: list = field(default_factory=list)
+    solve_ms: list = field(default_factory=list)
+    statuses: Counter = field(default_factory=Counter)
+    fallbacks: list = field(default_factory=list)   # (time [s], OSQP status)
+    retries: int = 0                                 # QPs solved again from a cold start
+
+    def summary(self) -> dict:
+        ms = np.asarray(self.qp_ms) if self.qp_ms else np.zeros(1)
+        return {"mpc_steps": len(self.qp_ms), "mpc_fallbacks": len(self.fallbacks), "qp_retries": self.retries,
+                "qp_median_ms": float(np.median(ms)), "qp_p99_ms": float(np.percentile(ms, 99)),
+                "qp_build_median_ms": float(np.median(self.build_ms)) if self.build_ms else 0.0,
+                "qp_max_ms": float(ms.max()), "qp_statuses": dict(self.statuses),
+                "fallback_steps": [{"t_s": t, "status": s} for t, s in self.fallbacks[:50]]}
+
+
+class Mpc:
+    """The receding-horizon controller for one vehicle and one reference (preview) of a duty."""
+    name = "mpc"
+    kind = KIND_SETPOINT
+
+    def __init__(self, vehicle, demand, soc_plan=None, options: MpcOptions | None = None, *,
+                 soc_plan_dt_s: float | None = None):
+        """``demand``: the preview (``ems.optimal.demand``); ``soc_plan``: the offline optimum's SOC at its interval
+        boundaries (every ``soc_plan_dt_s``, default the demand's interval), used as the terminal reference;
+        None: the duty's terminal SOC (meant for a horizon that covers the whole duty)."""
+        opts = options or MpcOptions()
+        if not vehicle.battery.present:
+            raise ValueError(f"vehicle {vehicle.name!r} has no battery: the MPC splits between engine and battery")
+        for name in ("control_dt_s", "fine_s", "coarse_s", "block_s", "tracking_pp", "eps"):
+            if not getattr(opts, name) > 0:
+                raise ValueError(f"MPC option {name} must be > 0, got {getattr(opts, name)!r}")
+        if not opts.catch_up_gain >= 0:
+            raise ValueError(f"MPC option catch_up_gain must be >= 0, got {opts.catch_up_gain!r}")
+        if not opts.horizon_s >= opts.control_dt_s:
+            raise ValueError(f"MPC horizon {opts.horizon_s!r} s is shorter than the control step {opts.control_dt_s!r} s")
+        self.opts, self.vehicle, self.demand = opts, vehicle, demand
+        self.control_dt_s = opts.control_dt_s
+        self.soc_end = vehicle.battery.soc_initial if opts.soc_end is None else opts.soc_end
+        self.model = QpModel.for_vehicle(vehicle)
+        horizon = opts.horizon_s if math.isfinite(opts.horizon_s) else demand.n * demand.dt_s + opts.coarse_s
+        self.horizon_s = horizon
+        self.edges = horizon_edges(horizon, opts.control_dt_s, opts.fine_s, opts.coarse_s)
+        self.qp = HorizonQp(vehicle, self.model, self.edges, tracking_pp=opts.tracking_pp, eps=opts.eps,
+                            max_iter=opts.qp_max_iter)
+        self.preview = DemandPreview(demand)
+        self.clock = PreviewClock(demand, hold_s=opts.control_dt_s)
+        if soc_plan is not None:
+            dt = demand.dt_s if soc_plan_dt_s is None else soc_plan_dt_s
+            self._soc_t = np.arange(len(soc_plan)) * dt
+            self._soc = np.asarray(soc_plan, dtype=float)
+        else:
+            self._soc_t, self._soc = np.array([0.0]), np.array([self.soc_end])
+        self.block_s = max(opts.block_s, opts.min_on_s)
+        # a block started at a relaxed share s overshoots the relaxed plan by (1 - s) of a block's energy on
+        # average; the reference is lowered by that so that the SOC oscillates around the optimum's
+        self._rounding_offset = 0.5 * self.model.p_best_W * self.block_s / (vehicle.battery.capacity_Wh * 3600.0)
+        left = self.edges[:-1]
+        self._h = np.diff(self.edges)
+        self._in_block = left < self.block_s - 1e-9
+        ramp = vehicle.engine.ramp_up_Wps
+        self._in_lead = left < self.model.p_max_W / ramp + opts.control_dt_s
+        self._p_trac_rated_W = vehicle.motor.count * vehicle.motor.rated_power_W
+        self.fallback_rule = BatteryPreferred.for_vehicle(vehicle, min_on_s=opts.min_on_s, soc_end=self.soc_end)
+        self.log = MpcLog()
+        self._warm = None
+        self._commit_until = -math.inf
+
+    # --- the controller interface (ems.base) ---------------------------------------------------------
+    def parameters(self) -> np.ndarray:
+        return self.fallback_rule.parameters()
+
+    def initial_state(self) -> np.ndarray:
+        cs = np.zeros(N_SP)
+        cs[SP_TRAC_CAP] = NO_CAP_W
+        cs[SP_TRIM] = 1.0  # the engine never feeds the braking resistor ("Driving the previewed run")
+        return cs
+
+    def traction_cap_W(self, tau_s: float, v_mps: float) -> float:
+        """The DC traction power [W] the train may draw in the next control step: the reference run's largest
+        within it, plus ``catch_up_gain`` rated traction powers per relative speed deficit against the
+        reference's speed at that place (see "Driving the previewed run")."""
+        if not self.opts.follow_reference:
+            return NO_CAP_W
+        peak = self.preview.peak_traction_W(tau_s, self.control_dt_s)
+        if peak <= 0.0:
+            return NO_CAP_W
+        v_ref = self.preview.speed_mps(tau_s)
+        deficit = max(v_ref - v_mps, 0.0) / max(v_ref, 1.0)
+        return peak + self.opts.catch_up_gain * deficit * self._p_trac_rated_W
+
+    def engine_on_at_start(self) -> bool:
+        return False
+
+    def soc_reference(self, tau_s: float) -> float:
+        """The offline optimum's SOC at reference time ``tau_s`` (the terminal SOC after its end)."""
+        return float(np.interp(tau_s, self._soc_t, self._soc, right=self.soc_end)) - self._rounding_offset
+
+    def update(self, st, cs):
+        t = float(st[S_T])
+        soc = float(st[S_SOC])
+        engine_on = st[S_ENGINE_ON] != 0.0
+        cs[SP_FALLBACK] = 0.0
+        if st[S_DUTY_DONE] != 0.0:  # charge to the terminal SOC at the best point, then finish
+            charging = soc < self.soc_end - 1e-4
+            cs[SP_ON], cs[SP_REQUEST] = float(charging), self.model.p_best_W
+            cs[SP_SOC_CAP], cs[SP_FINISHED] = self.soc_end, float(not charging)
+            cs[SP_TRAC_CAP] = NO_CAP_W
+            return
+        cs[SP_SOC_CAP] = 0.0
+        pos = self.clock.position(t, float(st[S_S]), st[S_MODE] == STANDING)
+        cs[SP_TRAC_CAP] = self.traction_cap_W(pos.tau_s, float(st[S_V]))
+        p_trac, p_aux = self.preview.horizon_means(pos.tau_s, self.edges, pos.wait_s)
+        need_lo, need_hi = self.preview.horizon_extremes(pos.tau_s, self.edges, pos.wait_s)
+        if pos.wait_s > 0.0:  # readiness: an overdue departure may still come at any moment (no wait)
+            need_hi = self.preview.horizon_extremes(pos.tau_s, self.edges)[1]
+        left = self.edges[:-1]
+        committed = left < (self._commit_until - t - 1e-9) if engine_on else np.zeros(len(left), dtype=bool)
+        ref = self.soc_reference(pos.reference_time_at(self.horizon_s))
+        sol = self.qp.solve(soc, p_trac, p_aux, need_lo, committed, ref, self._warm)
+        build, solve = sol.build_ms, sol.solve_ms
+        if not sol.ok and self._warm is not None:  # a warm start can mislead ADMM: once more from cold
+            self.log.retries += 1
+            sol = self.qp.solve(soc, p_trac, p_aux, need_lo, committed, ref, None)
+            build, solve = build + sol.build_ms, solve + sol.solve_ms
+        self.log.qp_ms.append(build + solve)
+        self.log.build_ms.append(build)
+        self.log.solve_ms.append(solve)
+        self.log.statuses[sol.status] += 1
+        if not sol.ok:
+            self.log.fallbacks.append((t, sol.status))
+            cs[SP_FALLBACK] = 1.0
+            self._warm = None
+            return
+        self._warm = self.qp.shifted(sol.x)
+        h = self._h
+        share = float(np.sum((h * sol.share)[self._in_block]) / np.sum(h[self._in_block]))
+        must = bool(np.any((need_hi > MUST_ON_SHARE * sol.p_dis_W)[self._in_lead]))
+        if engine_on and t < self._commit_until - 1e-9:
+            on, req = True, sol.p_gen_W[0]
+        else:
+            on = must or share >= (self.opts.share_stay if engine_on else self.opts.share_on)
+            if on and not engine_on and not must:
+                on = self._block_fits(sol, soc, p_trac, p_aux, need_lo, ref)
+            if on and not engine_on:
+                self._commit_until = t + self.block_s
+            req = max(self.model.p_best_W, sol.p_gen_W[0])
+        cs[SP_ON], cs[SP_REQUEST], cs[SP_FINISHED] = float(on), float(req) if on else 0.0, 0.0
+
+    def _block_fits(self, relaxed, soc, p_trac, p_aux, need_lo, soc_ref_end) -> bool:
+        """Whether a block started now keeps the horizon's recuperation: the QP with the block committed
+        (same preview, same terminal reference ``soc_ref_end``) sends no more to the braking resistor than
+        the relaxed one (an unsolved check is a no)."""
+        sol = self.qp.solve(soc, p_trac, p_aux, need_lo, self._in_block, soc_ref_end, relaxed.x)
+        self.log.qp_ms[-1] += sol.build_ms + sol.solve_ms
+        if not sol.ok:
+            return False
+        return float(np.sum(self._h * (sol.p_res_W - relaxed.p_res_W))) <= DUMP_TOL_J
+
+    def report(self) -> dict:
+        return self.log.summary()
+
+
+def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1.0, sim_dt_s: float = 0.1,
+            plan=None) -> Mpc:
+    """The MPC for ``duty`` as planned: the preview from the reference run (``ems.optimal.demand``) and, unless the
+    horizon covers the whole duty, the NLP optimum's SOC trajectory as its terminal reference (``plan``:
+    one already solved on the same demand)."""
+    from ems.optimal.demand import reference_demand
+    from ems.optimal.nlp import optimize
+    opts = options or MpcOptions()
+    if not vehicle.battery.present:
+        raise ValueError(f"vehicle {vehicle.name!r} has no battery: the MPC splits between engine and battery")
+    demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s) if plan is None else plan.demand
+    if math.isfinite(opts.horizon_s) and plan is None:
+        plan = optimize(vehicle, demand)
+    soc_plan = plan.soc if math.isfinite(opts.horizon_s) else None
+    return Mpc(vehicle, demand, soc_plan, opts, soc_plan_dt_s=plan.dt_s if plan is not None else None)
+
+
+def mpc_report(vehicle, result, controller: Mpc) -> dict:
+    """The run's MPC figures and its fuel corrected to the start SOC (``ems.optimal.dp.fuel_at_start_soc_kg``)."""
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    rep = controller.report()
+    rep["fuel_soc_corrected_kg"] = fuel_at_start_soc_kg(vehicle, result.summary())
+    return rep

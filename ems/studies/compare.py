@@ -1,0 +1,283 @@
+"""``ems compare``: every strategy against the optimum, duty by duty.
+
+For each duty the hybrid vehicle runs the rule strategies (``diesel-preferred``, ``battery-preferred``,
+``ems.rules.strategies``), the MPC (``ems.mpc.controller``) and the two offline optima replayed in the simulator (``nlp``,
+``ems.optimal.nlp``; ``dp``, ``ems.optimal.dp``); the baseline vehicle (the diesel 744) runs ``conventional``; and the
+lower bound (``ems.optimal.bound``) says what no strategy can beat. The runs are independent except that the
+MPC's terminal reference is the NLP plan of its duty, so the MPC of a duty starts as soon as that plan
+is in (``ems.studies.parallel.run_calls``).
+
+What a row of the comparison is
+-------------------------------
+Every row except ``bound`` is a run of the simulator at the plant step ``dt_s`` (0.1 s), with its fuel,
+its duration (the duty's end, ``sim.results``), end SOC, engine starts, on-time and idle time. The fuel
+is also given at the start SOC (``fuel_soc_corrected_kg``: the run's SOC difference at the best point's
+fuel per stored joule, ``ems.optimal.dp.soc_correction_kg``), the figure every comparison uses, since the
+strategies end at slightly different SOCs. ``nlp`` and ``dp`` are the plans as the plan follower
+(``ems.optimal.plan_follower``) executes them; the optimiser's own figure, at the start SOC, is in
+``optimiser_kg``. The gaps are taken against the lower bound and against the DP optimum (the DP's own
+figure at the start SOC: the best any plan on its grid achieves), in per cent of those; the ``dp`` row's
+gap to the DP is its replay error.
+
+The optima (NLP, DP, bound) and the MPC's preview are for the trajectory the train control drives in the
+battery-preferred run (``ems.optimal.demand``); the rules' and the MPC's runs drive their own, which differs by
+the power limits only (the reported ``time_lost_s``).
+
+Choices where the issue is silent (also in the report):
+
+* the decision interval ``step_s`` of the NLP, the DP, the bound's data and the MPC's control step is one
+  option (1 s by default); the bound merges intervals into 5-s blocks whatever the step (``ems.optimal.bound``);
+* a strategy that fails (the solver's status, a duty it cannot complete) is a row with its status and
+  no numbers, the others still run, and the command exits with 1;
+* the power-split figure shows the best and the worst strategy among those with a battery (the diesel's
+  split is all engine); "best" is the least fuel at the start SOC among the simulator runs.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+STRATEGIES = ("conventional", "diesel-preferred", "battery-preferred", "mpc", "nlp", "dp", "bound")
+RULES = ("diesel-preferred", "battery-preferred")
+ON_BASELINE = ("conventional",)          # run on the baseline vehicle (no battery)
+# the channels the figures use, logged every ``SERIES_DT_S`` (full runs at 0.1 s are 40 MB per duty)
+SERIES_CHANNELS = ("t_s", "v_mps", "soc", "P_gen_dc_W", "P_batt_W", "P_trac_dc_W", "P_aux_W", "P_res_W",
+                   "n_eng_rpm", "M_eng_Nm", "engine_on", "fuel_kg")
+SERIES_DT_S = 1.0
+BOUND_BLOCK_S = 5.0   # the bound's intervals (``ems.optimal.bound.aggregate``)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What every run of a comparison shares."""
+    vehicle: str                 # the hybrid vehicle's case file
+    baseline: str                # the conventional vehicle's case file (for ``conventional``)
+    dt_s: float = 0.1            # plant step
+    step_s: float = 1.0          # decision interval of the optimisers and control step of the MPC
+
+
+@dataclass(frozen=True)
+class Task:
+    setup: Setup
+    duty: str                    # duty case file
+    strategy: str
+    plan: object = None          # the NLP plan of the duty (for the MPC's terminal reference)
+
+
+def parse_strategies(text: str) -> tuple[str, ...]:
+    """``"mpc,nlp"`` -> the strategies in the canonical order; a name not known is a ValueError."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in STRATEGIES]
+    if unknown or not names:
+        raise ValueError(f"--strategies: unknown strategy {', '.join(map(repr, unknown)) or repr(text)} "
+                         f"(known: {', '.join(STRATEGIES)})")
+    return tuple(s for s in STRATEGIES if s in names)
+
+
+# ---- one task (runs in a worker process) ----------------------------------------------------------
+def run_task(task: Task) -> dict:
+    """Run one strategy on one duty; returns {"duty", "strategy", "row", "series", "plan_soc", "plan"}."""
+    from ems.optimal.bound import BoundError
+    from ems.optimal.dp import DpError
+    from ems.optimal.nlp import NlpError
+    from sim.cases.vehicles import load_vehicle
+    from sim.cases.duties import load_duty
+    t0 = time.perf_counter()
+    setup = task.setup
+    vehicle = load_vehicle(setup.baseline if task.strategy in ON_BASELINE else setup.vehicle)
+    duty = load_duty(task.duty)
+    out = {"duty": duty.name, "strategy": task.strategy, "series": None, "plan_soc": None, "plan": None}
+    try:
+        out.update(_RUNNERS[task.strategy](task, vehicle, duty))
+    except (NlpError, DpError, BoundError, ValueError) as exc:
+        out["row"] = failed_row(task.strategy, vehicle.name, str(exc))
+    out["row"]["compute_s"] = time.perf_counter() - t0
+    return out
+
+
+def failed_row(strategy, vehicle_name, why) -> dict:
+    return {"strategy": strategy, "vehicle": vehicle_name, "completed": False, "status": f"failed: {why}"}
+
+
+def _run_row(strategy, vehicle, result) -> dict:
+    """The row of a simulator run."""
+    from ems.optimal.dp import fuel_at_start_soc_kg
+    s = result.summary()
+    corrected = fuel_at_start_soc_kg(vehicle, s)
+    return {"strategy": strategy, "vehicle": s["vehicle"], "completed": s["completed"], "status": s["status"],
+            "fuel_kg": s["fuel_kg"], "fuel_l": s["fuel_l"], "fuel_soc_corrected_kg": corrected,
+            "duration_min": s["duration_s"] / 60.0, "after_duty_min": s["after_duty_s"] / 60.0,
+            "soc_end": s["soc_end"], "engine_starts": s["engine_starts"], "engine_on_min": s["engine_on_s"] / 60.0,
+            "idle_min": s["idle_s"] / 60.0, "time_lost_s": s["time_lost_s"],
+            "energy_balance_rel": s["energy_balance_rel"]}
+
+
+def thin_series(result) -> dict:
+    """The figures' channels at about ``SERIES_DT_S``."""
+    every = max(1, int(round(SERIES_DT_S / (result.dt_s * result.log_every))))
+    s = result.series
+    return {name: np.asarray(s[name][::every]) for name in SERIES_CHANNELS}
+
+
+def _simulated(strategy, vehicle, result, **extra) -> dict:
+    row = _run_row(strategy, vehicle, result)
+    row.update(extra)
+    return {"row": row, "series": thin_series(result)}
+
+
+def _rule(task, vehicle, duty):
+    from ems.rules.strategies import make_controller
+    from sim.simulator import simulate
+    result = simulate(vehicle, duty, make_controller(task.strategy, vehicle), dt_s=task.setup.dt_s)
+    return _simulated(task.strategy, vehicle, result)
+
+
+def _demand(task, vehicle, duty):
+    from ems.optimal.demand import reference_demand
+    return reference_demand(vehicle, duty, task.setup.step_s, sim_dt_s=task.setup.dt_s)
+
+
+def _replayed(task, vehicle, duty, plan, optimiser_kg, **extra):
+    from ems.optimal.plan_follower import PlanFollower, replay_report
+    from sim.simulator import simulate
+    result = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name=task.strategy), dt_s=task.setup.dt_s)
+    rep = replay_report(plan, result)
+    out = _simulated(task.strategy, vehicle, result, optimiser_kg=optimiser_kg,
+                     replay_error_pct=rep["replay_error_pct"], **extra)
+    out["plan_soc"] = (np.arange(len(plan.soc)) * plan.dt_s, np.asarray(plan.soc))
+    return out
+
+
+def _nlp(task, vehicle, duty):
+    from ems.optimal.dp import soc_correction_kg
+    from ems.optimal.nlp import optimize
+    plan = optimize(vehicle, _demand(task, vehicle, duty))
+    at_start = plan.fuel_kg + soc_correction_kg(vehicle, vehicle.battery.soc_initial - float(plan.soc[-1]))
+    out = _replayed(task, vehicle, duty, plan, at_start, solver_status=plan.status, solve_s=plan.solve_s,
+                    optimiser_starts=plan.starts)
+    out["plan"] = replace(plan, stages={})
+    return out
+
+
+def _dp(task, vehicle, duty):
+    from ems.optimal.dp import solve
+    plan = solve(vehicle, _demand(task, vehicle, duty))
+    return _replayed(task, vehicle, duty, plan, plan.fuel_soc_corrected_kg, solve_s=plan.solve_s,
+                     optimiser_starts=plan.starts)
+
+
+def _bound(task, vehicle, duty):
+    from ems.optimal.bound import lower_bound
+    block = max(1, int(round(BOUND_BLOCK_S / task.setup.step_s)))
+    b = lower_bound(vehicle, _demand(task, vehicle, duty), block=block)
+    return {"row": {"strategy": "bound", "vehicle": vehicle.name, "completed": True, "status": b.status,
+                    "fuel_soc_corrected_kg": b.lower_bound_kg, "optimiser_kg": b.lower_bound_kg,
+                    "solve_s": b.solve_s}}
+
+
+def _mpc(task, vehicle, duty):
+    from ems.mpc.controller import Mpc, MpcOptions, mpc_for, mpc_report
+    from sim.simulator import simulate
+    opts = MpcOptions(control_dt_s=task.setup.step_s)
+    if task.plan is not None:
+        plan = task.plan
+        controller = Mpc(vehicle, plan.demand, plan.soc, opts, soc_plan_dt_s=plan.dt_s)
+    else:
+        controller = mpc_for(vehicle, duty, opts, dt_s=task.setup.step_s, sim_dt_s=task.setup.dt_s)
+    result = simulate(vehicle, duty, controller, dt_s=task.setup.dt_s)
+    rep = mpc_report(vehicle, result, controller)
+    return _simulated("mpc", vehicle, result, mpc_fallbacks=rep["mpc_fallbacks"], qp_median_ms=rep["qp_median_ms"],
+                      qp_p99_ms=rep["qp_p99_ms"], mpc_steps=rep["mpc_steps"])
+
+
+_RUNNERS = {"conventional": _rule, "diesel-preferred": _rule, "battery-preferred": _rule, "mpc": _mpc,
+            "nlp": _nlp, "dp": _dp, "bound": _bound}
+# the order in which a duty's tasks are started: the long ones first, so that two workers finish together
+_START_ORDER = ("nlp", "dp", "mpc", "bound", "battery-preferred", "diesel-preferred", "conventional")
+
+
+# ---- the whole comparison ------------------------------------------------------------------------
+def tasks_for(setup: Setup, duties: list[str], strategies: tuple[str, ...]) -> dict:
+    """Every (duty, strategy) task that can start at once; the MPC waits for its duty's NLP if that runs."""
+    calls = {}
+    for strategy in _START_ORDER:
+        if strategy not in strategies or (strategy == "mpc" and "nlp" in strategies):
+            continue
+        for duty in duties:
+            calls[(duty, strategy)] = (run_task, Task(setup, duty, strategy))
+    return calls
+
+
+def compare(setup: Setup, duties: list[str], strategies: tuple[str, ...] = STRATEGIES, *,
+            workers: int | None = None, progress: bool = True) -> dict:
+    """Run the comparison; returns the results object (``tabulate``) with the series for the figures."""
+    from ems.studies.parallel import run_calls
+
+    def follow_up(key, result):
+        duty, strategy = key
+        if strategy == "nlp" and "mpc" in strategies:
+            return {(duty, "mpc"): (run_task, Task(setup, duty, "mpc", plan=result["plan"]))}
+        return {}
+    t0 = time.perf_counter()
+    results = run_calls(tasks_for(setup, duties, strategies), workers=workers, desc="ems compare",
+                        progress=progress, follow_up=follow_up)
+    table = tabulate(results, duties, strategies)
+    table["setup"] = {"vehicle": setup.vehicle, "baseline": setup.baseline, "dt_s": setup.dt_s,
+                      "step_s": setup.step_s, "strategies": list(strategies), "wall_s": time.perf_counter() - t0}
+    return table
+
+
+def gap_pct(x, ref):
+    if x is None or ref is None or not (ref > 0):
+        return None
+    return 100.0 * (x / ref - 1.0)
+
+
+def tabulate(results: dict, duties: list[str], strategies: tuple[str, ...]) -> dict:
+    """Rows per duty in the strategies' order with the gaps to the bound and to the DP, best and worst
+    strategy, and the summary over duties. ``results``: ``{(duty file, strategy): run_task's output}``."""
+    out = {"duties": [], "series": {}, "plans": {}}
+    for duty in duties:
+        runs = {s: results[(duty, s)] for s in strategies if (duty, s) in results}
+        name = next(iter(runs.values()))["duty"]
+        rows = [dict(runs[s]["row"]) for s in strategies if s in runs]
+        by = {r["strategy"]: r for r in rows}
+        bound = by.get("bound", {}).get("fuel_soc_corrected_kg")
+        dp = by.get("dp", {}).get("optimiser_kg")
+        for r in rows:
+            x = r.get("fuel_soc_corrected_kg")
+            r["gap_bound_pct"], r["gap_dp_pct"] = gap_pct(x, bound), gap_pct(x, dp)
+        ranked = sorted((r for r in rows if r["strategy"] != "bound" and r.get("completed")
+                         and r.get("fuel_soc_corrected_kg") is not None), key=lambda r: r["fuel_soc_corrected_kg"])
+        split = [r["strategy"] for r in ranked if r["strategy"] not in ON_BASELINE]
+        out["duties"].append({"duty": name, "file": duty, "rows": rows, "bound_kg": bound, "dp_kg": dp,
+                              "best": ranked[0]["strategy"] if ranked else None,
+                              "best_split": split[0] if split else None,
+                              "worst_split": split[-1] if split else None})
+        out["series"][name] = {s: runs[s]["series"] for s in runs if runs[s]["series"] is not None}
+        out["plans"][name] = {s: runs[s]["plan_soc"] for s in runs if runs[s]["plan_soc"] is not None}
+    out["summary"] = summarise(out["duties"], strategies)
+    return out
+
+
+def summarise(duties: list[dict], strategies) -> dict:
+    """Per strategy over the duties: total fuel at the start SOC, mean and worst gap to the bound and to
+    the DP, how often it was the best of all runs; every duty's numbers must be there to total them."""
+    summary = {}
+    for s in strategies:
+        rows = [next((r for r in d["rows"] if r["strategy"] == s), None) for d in duties]
+        ok = [r for r in rows if r is not None and r.get("completed") and r.get("fuel_soc_corrected_kg") is not None]
+        complete = len(ok) == len(duties)
+        gb = [r["gap_bound_pct"] for r in ok if r.get("gap_bound_pct") is not None]
+        gd = [r["gap_dp_pct"] for r in ok if r.get("gap_dp_pct") is not None]
+        summary[s] = {
+            "duties_completed": len(ok), "duties": len(duties),
+            "total_fuel_soc_corrected_kg": sum(r["fuel_soc_corrected_kg"] for r in ok) if complete else None,
+            "mean_gap_bound_pct": float(np.mean(gb)) if gb else None,
+            "max_gap_bound_pct": float(np.max(gb)) if gb else None,
+            "mean_gap_dp_pct": float(np.mean(gd)) if gd else None,
+            "best_on": [d["duty"] for d in duties if d["best"] == s],
+        }
+    return summary

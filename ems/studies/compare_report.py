@@ -1,0 +1,194 @@
+"""The output of ``ems compare``: ``report.md``, the same as a self-contained ``report.html`` (figures
+embedded), ``results.csv`` (one row per duty and strategy), ``results.json`` (the whole results object,
+what ``--json`` prints) and the figures (``figures/``, ``ems.studies.compare_figures``).
+
+The HTML is rendered from the Markdown by Python-Markdown (tables extension); every figure link is then
+replaced by the figure's bytes as a ``data:`` URI, so the one file can be mailed or archived.
+"""
+from __future__ import annotations
+
+import base64
+import csv
+import re
+from pathlib import Path
+
+from ems.studies import compare_figures as figs
+from ems.studies.compare import ON_BASELINE
+from ems.studies.reproduce import dumps
+
+CSV_COLUMNS = ("duty", "strategy", "vehicle", "completed", "status", "fuel_kg", "fuel_l", "fuel_soc_corrected_kg",
+               "optimiser_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "after_duty_min", "soc_end",
+               "engine_starts", "engine_on_min", "idle_min", "time_lost_s", "energy_balance_rel",
+               "replay_error_pct", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms", "solve_s", "compute_s")
+FIGURES = "figures"
+CSS = ("body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
+       "table{border-collapse:collapse;margin:1em 0;font-size:0.9em}th,td{border:1px solid #bbb;padding:3px 7px}"
+       "th{background:#eee}td{text-align:right}td:first-child{text-align:left}img{max-width:100%}"
+       "code{background:#f4f4f4;padding:1px 3px}")
+
+
+def results_object(table: dict) -> dict:
+    """The JSON object: setup, every duty's rows and references, the summary (no time series)."""
+    return {k: table[k] for k in ("setup", "duties", "summary")}
+
+
+def write_outputs(table: dict, out) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = write_figures(table, out)
+    (out / "results.json").write_text(dumps(results_object(table), indent=1))
+    write_csv(table, out / "results.csv")
+    md = report_md(table, [p.relative_to(out).as_posix() for p in figures])
+    (out / "report.md").write_text(md)
+    (out / "report.html").write_text(report_html(md, out))
+    return [out / n for n in ("report.md", "report.html", "results.csv", "results.json")] + figures
+
+
+def write_csv(table, path):
+    with Path(path).open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for d in table["duties"]:
+            for r in d["rows"]:
+                w.writerow({"duty": d["duty"], **{k: _csv_value(v) for k, v in r.items()}})
+    return path
+
+
+def _csv_value(v):
+    if hasattr(v, "item"):
+        v = v.item()
+    return "" if v is None else v
+
+
+def write_figures(table, out) -> list[Path]:
+    from sim.cases.vehicles import load_vehicle
+    folder = out / FIGURES
+    paths = [figs.fuel_bars(folder / "fuel.png", table), figs.gap_bars(folder / "gap_to_bound.png", table)]
+    setup = table["setup"]
+    hybrid, baseline = load_vehicle(setup["vehicle"]), load_vehicle(setup["baseline"])
+    for d in table["duties"]:
+        name = d["duty"]
+        series = table["series"][name]
+        if not series:
+            continue
+        engines = {}
+        for s in series:
+            eng_vehicle = baseline if s in ON_BASELINE else hybrid
+            engines.setdefault(f"{eng_vehicle.name} engine", (eng_vehicle, []))[1].append(s)
+        paths.append(figs.soc_overlay(folder / f"soc_{name}.png", name, series, table["plans"][name]))
+        paths.append(figs.engine_points(folder / f"engine_{name}.png", name, series, engines))
+        paths.append(figs.battery_points(folder / f"battery_{name}.png", name, series, hybrid.battery,
+                                         setup["dt_s"]))
+        if d["best_split"]:
+            paths.append(figs.power_split(folder / f"split_{name}.png", name, series, d["best_split"], d["worst_split"]))
+    return paths
+
+
+# ---- Markdown --------------------------------------------------------------------------------------
+def _f(x, digits=2, pct=False):
+    if x is None:
+        return "-"
+    return f"{100 * x:.1f}" if pct else f"{x:.{digits}f}"
+
+
+def _gap(x):
+    return "-" if x is None else f"{x:+.1f}"
+
+
+DUTY_HEADER = ("| strategy | vehicle | fuel kg | at start SOC kg | optimiser kg | gap to bound % | gap to DP % | "
+               "duration min | end SOC % | starts | engine on min | idle min | status |")
+
+
+def duty_table(d) -> list[str]:
+    lines = [DUTY_HEADER, "|---|---|" + "---:|" * 10 + "---|"]
+    for r in d["rows"]:
+        if r["strategy"] == "bound":
+            lines.append(f"| **lower bound** | {r['vehicle']} | - | **{_f(r['fuel_soc_corrected_kg'])}** | "
+                         f"{_f(r['optimiser_kg'])} | 0.0 | {_gap(r['gap_dp_pct'])} | - | - | - | - | - | {r['status']} |")
+            continue
+        name = f"**{r['strategy']}**" if r["strategy"] == d["best"] else r["strategy"]
+        status = "completed" if r.get("completed") else f"**{r['status']}**"
+        if r.get("mpc_fallbacks"):
+            status += f", {r['mpc_fallbacks']} QP fallbacks"
+        if r.get("replay_error_pct") is not None:
+            status += f", replay {r['replay_error_pct']:+.1f} % of its plan"
+        lines.append(
+            f"| {name} | {r['vehicle']} | {_f(r.get('fuel_kg'))} | {_f(r.get('fuel_soc_corrected_kg'))} | "
+            f"{_f(r.get('optimiser_kg'))} | {_gap(r.get('gap_bound_pct'))} | {_gap(r.get('gap_dp_pct'))} | "
+            f"{_f(r.get('duration_min'), 1)} | {_f(r.get('soc_end'), pct=True)} | {r.get('engine_starts', '-')} | "
+            f"{_f(r.get('engine_on_min'), 1)} | {_f(r.get('idle_min'), 1)} | {status} |")
+    return lines
+
+
+def summary_table(table) -> list[str]:
+    lines = ["| strategy | duties completed | total fuel at start SOC kg | mean gap to bound % | worst gap to bound % "
+             "| mean gap to DP % | least fuel on |", "|---|---:|---:|---:|---:|---:|---|"]
+    for s, v in table["summary"].items():
+        lines.append(f"| {s} | {v['duties_completed']} of {v['duties']} | {_f(v['total_fuel_soc_corrected_kg'])} | "
+                     f"{_gap(v['mean_gap_bound_pct'])} | {_gap(v['max_gap_bound_pct'])} | "
+                     f"{_gap(v['mean_gap_dp_pct'])} | {', '.join(v['best_on']) or '-'} |")
+    return lines
+
+
+def answers(table) -> list[str]:
+    """The questions the tool answers, in words, from the numbers."""
+    out = []
+    onboard = ("diesel-preferred", "battery-preferred", "mpc")
+    for d in table["duties"]:
+        by = {r["strategy"]: r for r in d["rows"]}
+        failed = [s for s, r in by.items() if not r.get("completed")]
+        runs = [by[s] for s in onboard if s in by and by[s].get("completed")]
+        best = min(runs, key=lambda r: r["fuel_soc_corrected_kg"]) if runs else None
+        parts = [f"**{d['duty']}**:"]
+        parts.append("every strategy completed the duty" if not failed else f"NOT completed by {', '.join(failed)}")
+        conv = by.get("conventional")
+        if conv and conv.get("completed"):
+            parts.append(f"the diesel burns {conv['fuel_kg']:.2f} kg")
+        if best:
+            parts.append(f"the best on-board strategy is {best['strategy']} with {best['fuel_soc_corrected_kg']:.2f} kg"
+                         + (f" ({best['gap_dp_pct']:+.1f} % against the DP optimum)" if best.get("gap_dp_pct") is not None else ""))
+        if d["dp_kg"] is not None:
+            parts.append(f"at best (DP) {d['dp_kg']:.2f} kg")
+        if d["bound_kg"] is not None:
+            parts.append(f"and no strategy can burn less than {d['bound_kg']:.2f} kg")
+        out.append("* " + parts[0] + " " + "; ".join(parts[1:]) + ".")
+    return out
+
+
+def report_md(table, figures: list[str]) -> str:
+    setup = table["setup"]
+    duties = table["duties"]
+    lines = ["# Every strategy against the optimum", "",
+             (f"`ems compare`: the hybrid `{Path(setup['vehicle']).stem}` with the rule strategies, the MPC and the "
+              f"offline optima (NLP, DP) run in the simulator, against the diesel `{Path(setup['baseline']).stem}` "
+              f"(`conventional`) and the lower bound, on {len(duties)} dut{'y' if len(duties) == 1 else 'ies'}. "
+              f"Plant step {setup['dt_s']:g} s, decision interval of the optimisers and control step of the MPC "
+              f"{setup['step_s']:g} s; {setup['wall_s']:.0f} s of wall time."), "",
+             "## Answers", ""] + answers(table) + [
+             "", "## Summary over the duties", ""] + summary_table(table) + ["",
+             *[f"![{Path(f).stem}]({f})" for f in figures[:2]], "",
+             "## How to read the tables", "",
+             ("Every row but the bound is a run of the simulator. *at start SOC* is the fuel with the run's SOC "
+              "difference to the start made good at the best point's fuel per stored kWh; the gaps use it. "
+              "*optimiser kg* is the NLP's or DP's own figure for its plan at the start SOC, and the gap to DP is "
+              "against the DP's; the `dp` row's gap to DP is therefore its replay error. The optima and the MPC's "
+              "preview are for the trajectory of the battery-preferred run; the lower bound holds for any split on "
+              "it (`ems/optimal/bound.py`). The least fuel of a duty is in bold. The method and the choices made are in "
+              "`ems/studies/compare.py`.")]
+    for d in duties:
+        lines += ["", f"## {d['duty']}", ""] + duty_table(d) + [""]
+        lines += [f"![{Path(f).stem}]({f})" for f in figures[2:] if Path(f).stem.endswith("_" + d["duty"])]
+    return "\n".join(lines) + "\n"
+
+
+def report_html(md: str, folder: Path) -> str:
+    """``md`` as one self-contained HTML page: the figures embedded as data URIs."""
+    import markdown
+    body = markdown.markdown(md, extensions=["tables"])
+
+    def embed(match):
+        data = base64.b64encode((folder / match.group(1)).read_bytes()).decode("ascii")
+        return f'src="data:image/png;base64,{data}"'
+    body = re.sub(r'src="([^"]+\.png)"', embed, body)
+    return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>ems compare</title>"
+            f"<style>{CSS}</style></head><body>\n{body}\n</body></html>\n")

@@ -1,0 +1,296 @@
+"""Drive cycles: a distance-based duty (speed limits and grade along the track, stops with dwell
+times, the train's weight between stops, reversals) or a measured speed trace (time-based).
+
+A duty is data (``cases/duties/*.toml`` or ``*.csv``, format in ``cases/duties/README.md``);
+``load_duty`` turns it into ``DutyArrays``, the flat arrays the compiled train control reads.
+Positions: ``x`` is the track position, ``s`` the distance travelled along the path (it grows on every
+movement, also when the train reverses). Grade signs are turned into the direction of travel, so the
+kernel only sees grades along ``s``. Simplification: the train is a point mass for grades and speed
+limits (train length ignored).
+
+What a duty file may hold is declared once in ``DUTY`` (key, unit, range, default; read by
+``sim.cases.schema``): unknown keys and wrong types are errors, and every error names the file, the dotted
+field (``move[3].dwell_s``, ``track.grade[2][0]``) and the value. Beyond each field's own range:
+
+* **The track** is where both profiles are defined: it begins at the later of the first
+  ``track.grade`` and ``track.speed_limit`` positions and has no end, since the last breakpoint of
+  each table holds beyond it (cases/duties/README.md). Every stop, the start (``start.position_m``)
+  and each ``move[i].to_m``, must lie on it. The profiles' positions increase strictly.
+* **Speed limits** are >= 0 km/h: 0 is a closed stretch of track, which loads; the simulator ends a
+  duty that meets one with ``completed: false`` and the place. Negative limits are errors, and so is a
+  move's ``max_speed_kmh`` of 0 (a move that may not move). Grades lie within +-100 per mille (steeper
+  than any adhesion railway: a larger number is a unit slip).
+* **Hauled load**: ``hauled_t > 0`` needs ``wagons >= 1`` and ``wagons >= 1`` needs ``hauled_t > 0``;
+  the mean mass per wagon lies in ``WAGON_MASS_T`` (outside it the mass is in kg or the count is off).
+  The same holds for ``[start]``, whose wagons stand coupled during the first dwell.
+* A move must move (``to_m`` differs from the previous stop); dwell times are >= 0 s.
+
+A speed trace (CSV) has the header ``time_s,speed_kmh[,grade_permille][,mass_t]`` (each column once),
+at least 2 rows; time starts at 0 s and increases strictly, speed and mass are >= 0, grades within
++-100 per mille; errors name the file's line and column (``line 12.speed_kmh``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.cases.errors import CaseError
+from sim.cases.schema import (ABSENT, NONNEGATIVE, POSITIVE, Choice, Int, Interval, Num, Profile, Table, Tables, Text,
+                        csv_rows, parse_number, read_text, read_toml, show)
+from sim.cases.shift import repeated
+
+KIND_DISTANCE = 0
+KIND_TRACE = 1
+
+WAGON_TYPES = ("P4", "T4", "T2", "U4", "U2")
+TRACE_DEFAULT_WAGON_TYPE = "T4"  # loaded four-axle freight: the usual hauled load of a shunter
+# mean mass of one hauled wagon [t]: from the lightest two-axle wagons (about 8 t tare) to heavy special
+# wagons (a few hundred t); the shipped duties use 12-90 t
+WAGON_MASS_T = (2.0, 500.0)
+GRADE_RANGE = "[-100, 100]"
+GRADE_WHY = "steeper than any adhesion railway; a larger number is a unit slip"
+
+
+def _train_fields(type_default):
+    return [Num("hauled_t", "t", NONNEGATIVE, default=0.0), Int("wagons", "[0, 10000]", default=0),
+            Choice("wagon_type", WAGON_TYPES, default=type_default)]
+
+
+DUTY = Table("", [
+    Text("name", nonempty=True),
+    Text("title", default=ABSENT),
+    Text("description", default=""),
+    Text("source", default=""),
+    Table("track", [
+        Profile("grade", "per mille", GRADE_RANGE, why=GRADE_WHY),
+        Profile("speed_limit", "km/h", NONNEGATIVE, why="0 is a closed stretch of track"),
+    ]),
+    Table("start", [
+        Num("position_m", "m", default=0.0),
+        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        *_train_fields(ABSENT),
+    ]),
+    Tables("move", Table("move", [
+        Num("to_m", "m"),
+        Num("max_speed_kmh", "km/h", POSITIVE, default=ABSENT),
+        *_train_fields(TRACE_DEFAULT_WAGON_TYPE),
+        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        Text("note", default=""),
+    ])),
+])
+
+TRACE_COLUMNS = {"time_s": ("s", "[0, inf)"), "speed_kmh": ("km/h", NONNEGATIVE),  # column: (unit, range)
+                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", NONNEGATIVE)}
+TRACE_REQUIRED = ("time_s", "speed_kmh")
+
+
+class DutyArrays(NamedTuple):
+    """Flat arrays for the compiled train control (SI units)."""
+    kind: int
+    start_dwell_s: float
+    start_wagons: float
+    move_s_end_m: np.ndarray     # path coordinate of each stop
+    move_x_start_m: np.ndarray   # track position where each movement starts
+    move_dir: np.ndarray         # +1 / -1
+    move_cap_mps: np.ndarray     # speed cap of the movement (inf if none)
+    move_dwell_s: np.ndarray
+    move_wagon_kg: np.ndarray
+    move_wagon_type: np.ndarray  # index into WAGON_TYPES
+    move_wagons: np.ndarray
+    lim_offset: np.ndarray       # speed-limit segments of move m: lim_offset[m] .. lim_offset[m+1]
+    lim_s_m: np.ndarray          # path coordinate where the segment starts
+    lim_v_mps: np.ndarray
+    grd_offset: np.ndarray       # grade segments, same layout
+    grd_s_m: np.ndarray
+    grd_permille: np.ndarray     # in the direction of travel
+    trace_t_s: np.ndarray
+    trace_v_mps: np.ndarray
+    trace_grade_permille: np.ndarray
+    trace_wagon_kg: np.ndarray
+    trace_wagon_type: int
+
+
+@dataclass(frozen=True)
+class Duty:
+    name: str
+    title: str
+    path: Path
+    arrays: DutyArrays
+
+    @property
+    def n_moves(self) -> int:
+        return len(self.arrays.move_s_end_m)
+
+    @property
+    def length_m(self) -> float:
+        a = self.arrays
+        if a.kind == KIND_TRACE:
+            return float(np.sum(0.5 * (a.trace_v_mps[1:] + a.trace_v_mps[:-1]) * np.diff(a.trace_t_s)))
+        return float(a.move_s_end_m[-1]) if len(a.move_s_end_m) else 0.0
+
+
+def _check_train(path, where, row):
+    """Hauled mass and wagon count agree (module docstring)."""
+    hauled, n = row["hauled_t"], row["wagons"]
+    if hauled > 0 and n == 0:
+        raise CaseError(path, f"{where}.wagons", f"must be >= 1 when hauled_t > 0 ({hauled:g} t), got {n!r}")
+    if n > 0 and hauled == 0:
+        raise CaseError(path, f"{where}.hauled_t", f"must be > 0 t when wagons >= 1 ({n}), got {show(hauled)}")
+    lo, hi = WAGON_MASS_T
+    if n > 0 and not lo <= hauled / n <= hi:
+        raise CaseError(path, f"{where}.hauled_t", f"gives {hauled / n:g} t per wagon with wagons = {n}, outside "
+                                                   f"{lo:g}-{hi:g} t (a mass in kg or a wrong count?), got {show(hauled)}")
+
+
+def _segments_along_path(xs, vs, x0, x1, s0):
+    """Piecewise-constant profile (xs, vs) restricted to the movement x0 -> x1 starting at path s0.
+    Returns segment starts in path coordinates and values (grade sign not yet applied)."""
+    direction = 1.0 if x1 >= x0 else -1.0
+    lo, hi = min(x0, x1), max(x0, x1)
+
+    def value_at(x, moving_up):
+        # value that applies just after x in the direction of travel
+        if moving_up:
+            i = np.searchsorted(xs, x, side="right") - 1
+        else:
+            i = np.searchsorted(xs, x, side="left") - 1
+        return vs[max(i, 0)]
+
+    inner = [x for x in xs if lo < x < hi]
+    points = [x0] + (sorted(inner) if direction > 0 else sorted(inner, reverse=True))
+    s_starts = [s0 + abs(x - x0) for x in points]
+    values = [value_at(x, direction > 0) for x in points]
+    return s_starts, values
+
+
+def load_duty(path, *, repeat: int = 1) -> Duty:
+    """A duty file: TOML (schema ``DUTY``) or a CSV speed trace (by the suffix); ``repeat``: the duty done
+    that many times in a row, the train returning to the start in between (``sim.cases.shift``)."""
+    path = Path(path)
+    if path.suffix.lower() == ".csv":
+        if repeat != 1:
+            raise ValueError(f"{path}: a speed trace is followed as measured; it cannot be repeated")
+        return _load_trace(path)
+    d = repeated(DUTY.read(path, "", read_toml(path)), repeat)
+    gx, gv = d["track"]["grade"]
+    lx, lv = d["track"]["speed_limit"]
+    lv = lv / 3.6
+    track_start = max(gx[0], lx[0])
+    on_track = (f"must lie on the track, which begins at {track_start:g} m (the later of the first track.grade "
+                f"and track.speed_limit positions)")
+    start = d["start"]
+    x = start["position_m"]
+    if x < track_start:
+        raise CaseError(path, "start.position_m", f"{on_track}, got {show(x)}")
+    _check_train(path, "start", start)
+    start_dwell = start["dwell_s"]
+    start_wagons = float(start["wagons"])
+    s = 0.0
+    cols = {k: [] for k in ("s_end", "x0", "dir", "cap", "dwell", "wkg", "wtype", "nw")}
+    lim_off, lim_s, lim_v, grd_off, grd_s, grd_v = [0], [], [], [0], [], []
+    for i, mv in enumerate(d["move"]):
+        where = f"move[{i}]"
+        x1 = mv["to_m"]
+        if x1 == x:
+            raise CaseError(path, f"{where}.to_m", f"equals the previous stop (a move must move), got {show(x1)}")
+        if x1 < track_start:
+            raise CaseError(path, f"{where}.to_m", f"{on_track}, got {show(x1)}")
+        _check_train(path, where, mv)
+        cap = mv["max_speed_kmh"] / 3.6 if mv["max_speed_kmh"] is not None else math.inf
+        direction = 1.0 if x1 > x else -1.0
+        ls, lvals = _segments_along_path(lx, lv, x, x1, s)
+        gs, gvals = _segments_along_path(gx, gv, x, x1, s)
+        lim_s += ls
+        lim_v += lvals
+        lim_off.append(len(lim_s))
+        grd_s += gs
+        grd_v += [direction * g for g in gvals]
+        grd_off.append(len(grd_s))
+        s += abs(x1 - x)
+        cols["s_end"].append(s)
+        cols["x0"].append(x)
+        cols["dir"].append(direction)
+        cols["cap"].append(cap)
+        cols["dwell"].append(mv["dwell_s"])
+        cols["wkg"].append(1000.0 * mv["hauled_t"])
+        cols["wtype"].append(WAGON_TYPES.index(mv["wagon_type"]))
+        cols["nw"].append(float(mv["wagons"]))
+        x = x1
+    f = lambda v: np.asarray(v, dtype=np.float64)  # noqa: E731
+    empty = np.zeros(0)
+    arrays = DutyArrays(
+        kind=KIND_DISTANCE, start_dwell_s=start_dwell, start_wagons=start_wagons,
+        move_s_end_m=f(cols["s_end"]), move_x_start_m=f(cols["x0"]), move_dir=f(cols["dir"]),
+        move_cap_mps=f(cols["cap"]), move_dwell_s=f(cols["dwell"]), move_wagon_kg=f(cols["wkg"]),
+        move_wagon_type=np.asarray(cols["wtype"], dtype=np.int64), move_wagons=f(cols["nw"]),
+        lim_offset=np.asarray(lim_off, dtype=np.int64), lim_s_m=f(lim_s), lim_v_mps=f(lim_v),
+        grd_offset=np.asarray(grd_off, dtype=np.int64), grd_s_m=f(grd_s), grd_permille=f(grd_v),
+        trace_t_s=empty, trace_v_mps=empty, trace_grade_permille=empty, trace_wagon_kg=empty,
+        trace_wagon_type=0)
+    name = d["name"]
+    return Duty(name=name, title=d["title"] if d["title"] is not None else name, path=path, arrays=arrays)
+
+
+def _load_trace(path: Path) -> Duty:
+    """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t] (module docstring)."""
+    records = csv_rows(path, read_text(path))
+    header = [h.strip() for h in next(records)[1]]
+    seen = set()
+    for h in header:
+        if h not in TRACE_COLUMNS:
+            raise CaseError(path, "header", f"unknown column {h!r} (allowed: {', '.join(TRACE_COLUMNS)})")
+        if h in seen:
+            raise CaseError(path, "header", f"column {h!r} appears twice")
+        seen.add(h)
+    for need in TRACE_REQUIRED:
+        if need not in header:
+            raise CaseError(path, "header", f"column {need!r} is missing, got {show(','.join(header))}")
+    rows, lines = [], []
+    for lineno, row in records:
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) != len(header):
+            raise CaseError(path, f"line {lineno}", f"has {len(row)} values, the header has {len(header)}")
+        vals = []
+        for h, cell in zip(header, row):
+            where = f"line {lineno}.{h}"
+            try:
+                v = parse_number(cell)
+            except ValueError:
+                raise CaseError(path, where, f"is not a number: {cell!r}") from None
+            if not math.isfinite(v):
+                raise CaseError(path, where, f"is not finite: {cell!r}")
+            unit, rng = TRACE_COLUMNS[h][0], Interval(TRACE_COLUMNS[h][1])
+            if v not in rng:
+                raise CaseError(path, where, f"must be {rng.describe(unit)}, got {cell.strip()!r}")
+            if h == "time_s" and rows and not v > rows[-1][header.index("time_s")]:
+                raise CaseError(path, where, f"time must increase, got {cell.strip()!r} after "
+                                             f"{rows[-1][header.index('time_s')]:g}")
+            vals.append(v)
+        rows.append(vals)
+        lines.append(lineno)
+    if len(rows) < 2:
+        raise CaseError(path, "rows", f"need at least 2 samples, got {len(rows)}")
+    table = np.array(rows)
+    col = {h: table[:, i] for i, h in enumerate(header)}
+    t = col["time_s"]
+    if t[0] != 0.0:
+        raise CaseError(path, f"line {lines[0]}.time_s", f"the trace must start at 0 s, got {show(t[0])}")
+    v = col["speed_kmh"]
+    mass = col.get("mass_t", np.zeros_like(t))
+    empty = np.zeros(0)
+    arrays = DutyArrays(
+        kind=KIND_TRACE, start_dwell_s=0.0, start_wagons=0.0,
+        move_s_end_m=empty, move_x_start_m=empty, move_dir=empty, move_cap_mps=empty, move_dwell_s=empty,
+        move_wagon_kg=empty, move_wagon_type=np.zeros(0, dtype=np.int64), move_wagons=empty,
+        lim_offset=np.zeros(1, dtype=np.int64), lim_s_m=empty, lim_v_mps=empty,
+        grd_offset=np.zeros(1, dtype=np.int64), grd_s_m=empty, grd_permille=empty,
+        trace_t_s=t.astype(np.float64), trace_v_mps=(v / 3.6).astype(np.float64),
+        trace_grade_permille=col.get("grade_permille", np.zeros_like(t)).astype(np.float64),
+        trace_wagon_kg=(1000.0 * mass).astype(np.float64),
+        trace_wagon_type=WAGON_TYPES.index(TRACE_DEFAULT_WAGON_TYPE))
+    return Duty(name=path.stem, title=f"measured trace {path.name}", path=path, arrays=arrays)

@@ -1,0 +1,72 @@
+"""Train dynamics: resistance, adhesion, tractive-effort limit, acceleration and speed (eqs. 33-35).
+
+Specific resistances follow the Czech convention: N per kN of weight, with the speed V in km/h,
+``r = a + b V + c V^2``; a grade of i per mille adds i N/kN (parameters.md). SI inside: forces in N,
+masses in kg, speeds in m/s.
+"""
+from sim import xp_numba as xp
+from sim.backend import equation
+from sim.cases.params import G_MPS2
+
+
+@equation
+def specific_resistance_N_per_kN(v_mps, abc):
+    """Specific running resistance a + b V + c V^2 [N/kN] at speed ``v_mps`` [m/s] (V in km/h)."""
+    V = 3.6 * v_mps
+    return abc[0] + abc[1] * V + abc[2] * V * V
+
+
+@equation
+def running_resistance_N(v_mps, loco_mass_kg, loco_abc, wagon_mass_kg, wagon_abc):
+    """Running resistance of locomotive plus wagons [N]: specific resistance times weight in kN."""
+    return (G_MPS2 * 1e-3) * (loco_mass_kg * specific_resistance_N_per_kN(v_mps, loco_abc)
+                              + wagon_mass_kg * specific_resistance_N_per_kN(v_mps, wagon_abc))
+
+
+@equation
+def grade_force_N(mass_kg, grade_permille):
+    """Grade resistance [N]: i per mille = i N/kN of the train's weight (>0 uphill)."""
+    return G_MPS2 * 1e-3 * mass_kg * grade_permille
+
+
+@equation
+def adhesion_coefficient(v_mps):
+    """Curtius-Kniffler adhesion mu = 7.5 / (V + 44) + 0.161, V in km/h."""
+    return 7.5 / (3.6 * v_mps + 44.0) + 0.161
+
+
+@equation
+def adhesion_limit_N(v_mps, adhesion_mass_kg):
+    """Largest force the powered axles can transmit [N]."""
+    return adhesion_coefficient(v_mps) * adhesion_mass_kg * G_MPS2
+
+
+@equation
+def effective_mass_kg(loco_mass_kg, loco_xi, wagon_mass_kg, wagon_xi):
+    """Mass including rotating parts: xi_loc m_loc + xi_wag m_wag (denominator of eq. 34)."""
+    return loco_xi * loco_mass_kg + wagon_xi * wagon_mass_kg
+
+
+@equation
+def acceleration_mps2(force_N, resistance_N, eff_mass_kg):
+    """Eq. 34: a = (F_a - F_R) / (xi_loc m_loc + xi_wag m_wag).
+
+    Eq. 34 writes the same with weights in kN and the factor 102 = 1000 / g of eq. 33
+    (the specific dynamic force r_d = 102 xi a, N/kN); in SI both factors cancel.
+    """
+    return (force_N - resistance_N) / eff_mass_kg
+
+
+@equation
+def step_kinematics(v0_mps, a_mps2, dt_s):
+    """Eq. 35 with the train unable to roll backwards: (v1 [m/s], distance [m], stopped_in_step).
+
+    ``v1 = v0 + a dt``; distance by the trapezoid, which is exact for the constant acceleration of
+    the step, so that (F - F_R) * distance equals the change of kinetic energy exactly. A train that
+    would reverse stops within the step, after v0^2 / (2 |a|) metres (held by its brakes after).
+    """
+    v1 = v0_mps + a_mps2 * dt_s
+    stops = v1 < 0.0
+    dist_stop = xp.if_else(a_mps2 < 0.0, v0_mps * v0_mps / (-2.0 * xp.fmin(a_mps2, -1e-300)), 0.0)
+    dist = xp.if_else(stops, dist_stop, 0.5 * (v0_mps + v1) * dt_s)
+    return xp.fmax(v1, 0.0), dist, stops
