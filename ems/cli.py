@@ -173,7 +173,7 @@ def _options(pairs):
 
 
 def cmd_simulate(args):
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.cases.perturbations import PERTURBATIONS
@@ -286,7 +286,7 @@ def cmd_optimize(args):
     from ems.optimal.nlp import NlpOptions
     from ems.optimal.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
     from ems.studies.reproduce import dumps
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.simulator import simulate

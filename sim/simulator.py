@@ -1,10 +1,11 @@
 """simulate(vehicle, duty, controller, dt_s=0.1) -> Result.
 
-The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer; the
-Python side only grows the buffer and, for a set-point controller (``ems.base.KIND_SETPOINT``: an MPC
-solving a QP, say), calls its ``update(state, cs)`` every ``control_dt_s`` between segments; ``update``
-reads the state vector (``sim.state``) and writes ``cs = [engine on, DC power request, finished]``.
-Memory therefore grows with the logged steps only (``log_every`` logs every N-th step).
+The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer, and is
+compiled once per controller ``decide`` function (``sim.control``). The Python side only grows the
+buffer and, for a set-point controller (``sim.control.SetPointController``: an MPC solving a QP, say),
+calls its ``update(state, cs)`` every ``control_dt_s`` between segments; ``update`` reads the plant's
+state vector (``sim.state``) and writes the controller's state ``cs``, which its ``decide`` reads.
+Memory grows with the logged steps only (``log_every`` logs every N-th step).
 """
 from __future__ import annotations
 
@@ -14,10 +15,11 @@ import time
 import numba
 import numpy as np
 
-from ems.base import KIND_SETPOINT, N_OBS
+from sim.cases.duties import KIND_DISTANCE
 from sim.channels import N_CHANNELS
+from sim.control import has_python_side
 from sim.driver import STALL_S, ideal_arrivals
-from sim.plant import plant_step
+from sim.plant import plant_of, plant_step
 from sim.results import Result
 from sim.state import (
     N_ENERGY,
@@ -39,17 +41,14 @@ jit = numba.njit(cache=True)
 
 
 @jit
-def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, loco, eng, gen, mot, bat, aux,
-                brk, w_abc, w_xi, duty, kind, cp, dc_nominal, dt):
+def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, plant, duty, decide, cp, dt):
     """Run up to ``max_steps`` steps or until the log is full or the run ends.
     Returns (steps done, rows logged)."""
-    obs = np.zeros(N_OBS)
     row = np.zeros(log.shape[1])
     n_rows = 0
     k = 0
     while k < max_steps:
-        alive = plant_step(st, acc, cs, obs, row, arrivals, loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi,
-                           duty, kind, cp, dc_nominal, dt)
+        alive = plant_step(st, acc, cs, row, arrivals, plant, duty, decide, cp, dt)  # X
         k += 1
         step_no = int(round(st[S_T] / dt))
         if step_no % log_every == 0 or not alive:
@@ -92,23 +91,23 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
         raise ValueError(f"log_every must be >= 1, got {log_every!r}")
     wall0 = time.perf_counter()
     d = duty.arrays
-    ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == 0 else np.zeros(0)
-    ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == 0 else d.trace_t_s[-1]
+    ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == KIND_DISTANCE else np.zeros(0)
+    ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == KIND_DISTANCE else d.trace_t_s[-1]
     if not math.isfinite(ideal_end):  # a stop the train control cannot reach: the run will stall short of it
         reached = ideal[np.isfinite(ideal)]
         ideal_end = (reached[-1] if len(reached) else d.start_dwell_s) + 2.0 * STALL_S
     if t_limit_s is None:
         t_limit_s = 4.0 * ideal_end + 4.0 * 3600.0
     st = _initial_state(vehicle, controller)
-    st[S_DWELL] = d.start_dwell_s if d.kind == 0 else 0.0
+    st[S_DWELL] = d.start_dwell_s if d.kind == KIND_DISTANCE else 0.0
     acc = np.zeros(N_ENERGY)
     cs = np.array(controller.initial_state(), dtype=np.float64)
-    cp = np.array(controller.parameters(), dtype=np.float64)
+    cp = controller.parameters()
     arrivals = -np.ones(max(len(d.move_s_end_m), 1))
     expected_rows = int((ideal_end * 1.3 + 1800.0) / dt_s / log_every) + 16
-    v = vehicle
+    plant = plant_of(vehicle)
     # a set-point controller runs Python between segments of control_dt_s; others run in one segment
-    python_side = controller.kind == KIND_SETPOINT
+    python_side = has_python_side(controller)
     per_segment = max(1, int(round(controller.control_dt_s / dt_s))) if python_side else 2**62
     chunks = []
     log = np.empty((expected_rows, N_CHANNELS))
@@ -120,10 +119,9 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
             log = np.empty((max(expected_rows // 4, 1024), N_CHANNELS))
             used = 0
         if python_side:
-            controller.update(st, cs)  # writes cs = [engine on, DC power request, finished]
-        k, n = run_segment(st, acc, cs, log[used:], log_every, per_segment, t_limit_s, arrivals, v.loco, v.engine,
-                           v.generator, v.motor, v.battery, v.aux, v.brakes, v.wagons.resistance_N_per_kN,
-                           v.wagons.rotating_mass_coeff, d, controller.kind, cp, v.dc_nominal_V, dt_s)
+            controller.update(st, cs)  # writes the set-points its decide reads
+        k, n = run_segment(st, acc, cs, log[used:], log_every, per_segment, t_limit_s, arrivals, plant, d,
+                           controller.decide, cp, dt_s)
         steps += k
         used += n
         if st[S_STATUS] != RUNNING:

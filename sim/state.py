@@ -4,10 +4,10 @@ Flat arrays keep the compiled step free of Python objects; the names below keep 
 """
 # --- state -------------------------------------------------------------------------------------
 (S_T, S_S, S_V, S_MODE, S_MOVE, S_DWELL, S_OMEGA, S_ENGINE_ON, S_P_RAMP, S_SOC, S_U_DC, S_AIR_BAR,
- S_COMPRESSOR, S_P_ENG_PREV, S_P_TRAC_PREV, S_P_MECH_PREV, S_STALL_T, S_DUTY_DONE, S_DUTY_END_T,
+ S_COMPRESSOR, S_P_ENG_PREV, S_P_TRAC_PREV, S_STALL_T, S_DUTY_DONE, S_DUTY_END_T,
  S_STARTS, S_ENGINE_ON_T, S_IDLE_T, S_MOVING_T, S_PEAK_ENG, S_PEAK_DIS, S_PEAK_CH, S_STATUS, S_FAULT,
- S_FUEL_KG, S_LIMITED_T) = range(30)
-N_STATE = 30
+ S_FUEL_KG, S_LIMITED_T) = range(29)
+N_STATE = 29
 
 # status codes (S_STATUS)
 RUNNING, FINISHED, STALLED, TIME_LIMIT, NOT_FINITE = 0, 1, 2, 3, 4

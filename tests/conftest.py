@@ -41,7 +41,7 @@ def plans(hybrid744):
     """The NLP plan and its replay on every shipped duty, with both hybrid rules' runs (about 15 s a duty);
     shared by the NLP and the DP/bound tests."""
     from ems.optimal.optimize import plan_and_replay
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.duties import load_duty
     from sim.simulator import simulate
     out = {}

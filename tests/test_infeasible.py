@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from ems.rules.strategies import BatteryPreferred, Conventional, make_controller
+from ems.registry import make_controller
+from ems.rules.conventional import Conventional
+from ems.rules.hybrid import BatteryPreferred
 from sim.channels import INDEX
 from sim.cases.duties import load_duty
 from sim.simulator import simulate

@@ -6,7 +6,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from ems.rules.strategies import make_controller
+from ems.registry import make_controller
 from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES, ROOT

@@ -78,7 +78,7 @@ def test_traction_cap_follows_the_reference_run(hybrid744, plans):
     behind the reference's speed at that place gets catch_up_gain rated traction powers more per relative
     deficit (10 % behind: 0.3 of the rated power at gain 3); where the reference does not motor, and with
     follow_reference off, there is no cap. (Exact: the same formula on the same numbers; 1e-9 for the sum.)"""
-    from ems.base import NO_CAP_W
+    from sim.control import NO_CAP_W
     plan = plans["duty5"][0]
     d = plan.demand
     mpc = Mpc(hybrid744, d, plan.soc)
@@ -100,7 +100,7 @@ def test_traction_cap_follows_the_reference_run(hybrid744, plans):
 def _perturbed(hybrid744, plans, name, perturb):
     """The MPC previewing duty ``name`` as planned, run on it perturbed by ``perturb`` (sim.cases.perturbations);
     and both rules' summaries on the same perturbed duty. The MPC run must complete without a fallback."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     plan = plans[name][0]
     planned = load_duty(CASES / "duties" / f"{name}.toml")
     duty = perturb(planned)
@@ -132,30 +132,21 @@ def test_setpoint_generator_never_feeds_the_resistor():
     charge room the request is 0 (not the negative bound), with 0.6 MW of room in a braking of 0.5 MW it
     is 0.1 MW, while motoring it is untouched; the traction cap passes through; without the flag the request stands. (Exact: min and max
     of given numbers.)"""
-    from ems.base import (
-        N_OBS,
-        N_SP,
-        NO_CAP_W,
-        OBS_P_CH_MAX,
-        OBS_P_NEED,
-        SP_ON,
-        SP_REQUEST,
-        SP_TRAC_CAP,
-        SP_TRIM,
-    )
-    from ems.dispatch import setpoint_decide
-    p = np.array([100e3, 400e3])
+    from ems.mpc.setpoints import N_SP, SP_ON, SP_REQUEST, SP_TRAC_CAP, SP_TRIM, MpcParams, mpc_decide
+    from ems.rules.hybrid import BatteryPreferredParams
+    from sim.control import NO_CAP_W, Observation
+    p = MpcParams(BatteryPreferredParams(100e3, 400e3, 200e3, 0.95, 0.95, 0.0, 0.5))
     cs = np.zeros(N_SP)
     cs[SP_ON], cs[SP_REQUEST], cs[SP_TRAC_CAP], cs[SP_TRIM] = 1.0, 300e3, NO_CAP_W, 1.0
-    obs = np.zeros(N_OBS)
+
+    def obs(need, room):
+        return Observation(0.0, 0.1, 0, need, 0.0, 0.0, 0.0, room, False, True, 0.0, 0.0, 0.0, 0)
     for need, room, expected in ((-1.2e6, 1.0e6, 0.0), (-0.5e6, 0.6e6, 100e3), (200e3, 0.6e6, 300e3)):
-        obs[OBS_P_NEED], obs[OBS_P_CH_MAX] = need, room
-        on, req, ch_cap, trac_cap, fin = setpoint_decide(p, cs, obs)
+        on, req, ch_cap, trac_cap, fin = mpc_decide(p, cs, obs(need, room))
         assert on and req == pytest.approx(expected, abs=1e-6) and not fin
         assert ch_cap == NO_CAP_W and trac_cap == NO_CAP_W
     cs[SP_TRIM] = 0.0  # without the flag the request stands
-    obs[OBS_P_NEED], obs[OBS_P_CH_MAX] = -1.2e6, 1.0e6
-    assert setpoint_decide(p, cs, obs)[1] == 300e3
+    assert mpc_decide(p, cs, obs(-1.2e6, 1.0e6)).p_gen_request_W == 300e3
     assert Mpc.initial_state(None)[SP_TRIM] == 1.0  # the MPC sets it
 
 
@@ -180,7 +171,7 @@ def test_forced_qp_failure_falls_back_to_battery_preferred(hybrid744, plans):
     """OSQP limited to one iteration never solves: every control step falls back, is counted and logged with
     OSQP's status, and the run is the battery-preferred rule's own, step for step up to the end of the duty
     (the fallback runs the compiled rule at every plant step)."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     plan = plans["duty7"][0]
     duty = load_duty(CASES / "duties" / "duty7.toml")
     mpc = Mpc(hybrid744, plan.demand, plan.soc, MpcOptions(qp_max_iter=1))
@@ -317,7 +308,7 @@ def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
 def test_perturbations_change_only_what_they_say(hybrid744):
     """+20 % hauled mass, +50 % dwells, and an unplanned stop that splits the longest movement in two
     halves of the same length; the perturbed duties still run to the end with a rule."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.perturbations import extra_stop, heavier_train, longer_dwells
     duty = load_duty(CASES / "duties" / "duty5.toml")
     a = duty.arrays

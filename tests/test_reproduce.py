@@ -4,7 +4,7 @@ import json
 import pytest
 
 from ems.cli import main
-from ems.rules.strategies import make_controller
+from ems.registry import make_controller
 from sim.cases.vehicles import load_vehicle
 from sim.cases.duties import load_duty
 from sim.simulator import simulate

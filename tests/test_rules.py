@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sim.components.genset import best_charging_power_W, charging_points
-from ems.rules.strategies import make_controller
+from ems.registry import make_controller
 from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES

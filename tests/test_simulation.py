@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from ems.rules.strategies import Conventional
+from ems.rules.conventional import Conventional
+from sim.control import N_SETPOINT, SP_FINISHED, SP_ON, SP_REQUEST, NoParameters, setpoint_decide
 from sim.cases.duties import load_duty
 from sim.simulator import simulate
 from tests.conftest import CASES, DUTIES, write_duty
@@ -135,16 +136,17 @@ dwell_s = 5
 
 class _ConstantSetPoint:
     """A Python set-point controller: engine on at a fixed request; done when the duty is."""
-    name, kind, control_dt_s = "setpoint", 1, 1.0
+    name, control_dt_s = "setpoint", 1.0
+    decide = staticmethod(setpoint_decide)
 
     def __init__(self, p_W):
         self.p_W, self.calls = p_W, 0
 
     def parameters(self):
-        return np.zeros(0)
+        return NoParameters()
 
     def initial_state(self):
-        return np.zeros(3)
+        return np.zeros(N_SETPOINT)
 
     def engine_on_at_start(self):
         return True
@@ -152,7 +154,7 @@ class _ConstantSetPoint:
     def update(self, state, cs):
         from sim.state import S_DUTY_DONE
         self.calls += 1
-        cs[0], cs[1], cs[2] = 1.0, self.p_W, state[S_DUTY_DONE]
+        cs[SP_ON], cs[SP_REQUEST], cs[SP_FINISHED] = 1.0, self.p_W, state[S_DUTY_DONE]
 
 
 def test_set_point_controller_runs_python_every_control_step(hybrid744, duty5):

@@ -35,9 +35,9 @@ a share ``g1 / P_best`` of an interval at the best point. The rounding is sum-up
 The measured SOC closes the loop: energy the rounding withheld shows up in the next QP as a larger
 share. A block started at a share of 0.5 delivers on average half a block more than the relaxed plan
 asked for, so the SOC would ride that much above the optimum's, where the charge derating loses
-recuperation (on duty 5 this alone cost 4 % of fuel); the terminal reference is lowered by half a block's
-energy at the best point to centre it. The user's minimum on-time is respected because a block is never
-cut short (a fallback step excepted: the rule has the same minimum on-time).
+recuperation; the terminal reference is lowered by half a block's energy at the best point to centre it.
+The user's minimum on-time is respected because a block is never cut short (a fallback step excepted:
+the rule has the same minimum on-time).
 
 After the duty the engine charges to the terminal SOC at the best point and the run ends there, as the
 rules' runs do, so that all strategies are compared at the same end SOC.
@@ -50,53 +50,44 @@ clock expects (``ems.mpc.preview.expected_wait_s``: as long again as the wait ha
 departure. The relaxed plan, and with it the block share, the decision to start or keep the engine and
 the block check, sees that wait; the terminal reference is the optimum's SOC at the reference time the
 horizon's end then shows (``PreviewPosition.reference_time_at``). Readiness does not wait: must-on is
-judged against the departure one control step ahead, since it may still come at any moment. (Before,
-the held clock showed the departure one step ahead for the whole wait: the next block always held the
-departure's demand, the engine ran through the wait at the best point or above, filled the battery and
-sent the rest to the braking resistor; on duty 8 with dwells +50 % that was 42 kWh, and 24.5 kg of
-fuel against the battery-preferred rule's 16.3 kg; with the wait, 15.4 kg.)
+judged against the departure one control step ahead, since it may still come at any moment. Without the
+expected wait the preview would show the departure one step ahead for the whole wait, and the engine
+would run through it at the best point, fill the battery and feed the braking resistor.
 
 Driving the previewed run
 -------------------------
 The controller splits the power; the train control drives. But the split changes the driving: with the
 engine on, the bus offers the traction more than the reference run's battery alone, so the train would
 accelerate harder than the run the preview and the offline optimum describe, reach higher speeds on short
-movements and brake from them. On duty 1 that cost 3.6 % of fuel against the NLP optimum (12 % more
-``sum P^2`` in the battery); on duty 3 with the heavier train it put the MPC above the battery-preferred
-rule. The plan follower (``ems.optimal.plan_follower``) caps traction at the reference run's power for the same
-reason. The MPC does so too, and gives the cap back where the train falls behind the previewed speed
-(a heavier train, a start after an unplanned stop): for the next control step the traction's DC power is
-capped at (``traction_cap_W``)
+movements and brake from them. The plan follower (``ems.optimal.plan_follower``) caps traction at the reference run's power for the
+same reason. The MPC does so too, and gives the cap back where the train falls behind the previewed
+speed (a heavier train, a start after an unplanned stop): for the next control step the traction's DC
+power is capped at (``traction_cap_W``)
 
     P_cap = max P_ref over [tau, tau + control step] + catch_up_gain * P_rated * max(v_ref - v, 0) / max(v_ref, 1 m/s)
 
 with ``v_ref`` the reference run's speed at the same place (the preview clock's ``tau``) and ``P_rated`` the
-motors' rated power; where the reference run does not motor in that step (it coasts or brakes) there is
-no cap. With perfect preview the train drives the reference run (the MPC's duty lasts as long as the
-battery-preferred rule's); a train that cannot keep the reference's speed on the reference's power gets
-more, in proportion to how far behind it is: with ``catch_up_gain`` 3, a third of the rated power per
-10 % of speed, the bus's whole power a third behind. Measured on the heavier duties (``benchmarks/
-mpc_speed.py``): gain 10 let the heavier train on duty 3 take the engine's power early and reach higher
-speeds, 16.25 kg against the battery-preferred rule's 16.18 kg; gain 3 gives 16.10 kg and 2 s more on
-its 5667-s duty. No cap where the reference does not motor: a cap of zero there kept a heavier train that
-was still accelerating, a few tenths of a km/h short of its limit, coasting where the reference, having
-touched the limit, had begun its long gentle braking to the next lower limit (the train control's braking
-hysteresis, ``sim.driver``); it then ran down the grade faster than the reference and braked later and
-harder, into the resistor (duty 1 heavier, gain 10: 7.3 kWh there, 17.0 kg against the rule's
-15.9 kg). ``follow_reference=False`` drives as the rules do.
+motors' rated power. With perfect preview the train drives the reference run; a train that cannot keep
+the reference's speed on the reference's power gets more, in proportion to how far behind it is (with
+``catch_up_gain`` 3, a third of the rated power per 10 % of speed). A larger gain lets a heavier train
+take the engine's power early and reach higher speeds than the reference, which costs more than it gains.
+Where the reference run does not motor in that step (it coasts or brakes) there is no cap: a cap of zero
+there would keep a train that is still accelerating coasting where the reference, having touched its
+limit, brakes gently to the next lower limit (the train control's braking hysteresis, ``sim.driver``),
+and the train would then run down a grade faster and brake later, into the resistor.
+``follow_reference=False`` drives as the rules do.
 
 A braking the preview does not show (an unplanned stop) can find the engine in a block committed on the
-nominal preview. The MPC sets the set-point path's trim flag (``ems.base``, ``SP_TRIM``): the generator
-is trimmed to what the bus can take, so the engine idles through it instead of feeding the resistor. On
-duty 1 with the unplanned stop the resistor took 8.05 kWh without the trim (21.33 kg, above the
-battery-preferred rule's 20.96 kg) and 3.2 kWh with it (20.29 kg).
+nominal preview. The MPC sets the set-point path's trim flag (``ems.mpc.setpoints``, ``SP_TRIM``): the
+generator is trimmed to what the bus can take, so the engine idles through it instead of feeding the
+resistor.
 
 Solver trouble
 --------------
 Every QP's OSQP status is kept. A warm-started QP that is not ``solved`` is solved once more from a cold
 start (ADMM can be led astray by a warm start after the preview jumps; counted in ``qp_retries``). A QP
 that is still not ``solved`` (infeasible, iteration limit, inaccurate, a non-finite answer) hands that
-control step to the battery-preferred rule (``ems.rules.strategies``), compiled, at
+control step to the battery-preferred rule (``ems.rules.hybrid``), compiled, at
 every plant step; the step is counted in ``mpc_fallbacks`` and logged with its time and status.
 """
 from __future__ import annotations
@@ -107,21 +98,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ems.base import (
-    KIND_SETPOINT,
-    N_SP,
-    NO_CAP_W,
-    SP_FALLBACK,
-    SP_FINISHED,
-    SP_ON,
-    SP_REQUEST,
-    SP_SOC_CAP,
-    SP_TRAC_CAP,
-    SP_TRIM,
-)
 from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
 from ems.mpc.preview import DemandPreview, PreviewClock
-from ems.rules.strategies import BatteryPreferred
+from ems.mpc.setpoints import (SP_FALLBACK, SP_FINISHED, SP_ON, SP_REQUEST, SP_SOC_CAP, SP_TRAC_CAP, MpcParams,
+                                initial_setpoints, mpc_decide)
+from ems.rules.hybrid import BatteryPreferred
+from sim.control import NO_CAP_W
 from sim.driver import STANDING
 from sim.state import S_DUTY_DONE, S_ENGINE_ON, S_MODE, S_S, S_SOC, S_T, S_V
 
@@ -141,8 +123,8 @@ class MpcOptions:
     share_stay: float = 0.4
     tracking_pp: float = 10.0    # SOC deviation at the horizon's end that doubles the price of energy
     eps: float = 1e-5            # OSQP's absolute and relative tolerance
-    qp_max_iter: int = 10000     # OSQP iterations; 4000 left two QPs after a departure "solved inaccurate"
-                                 # on perturbed duties 5 and 6 (fallbacks), 10000 solves them; easy QPs stop early
+    qp_max_iter: int = 10000     # OSQP iterations: enough for the QPs just after a departure on the perturbed
+                                 # duties; converged QPs stop early
     soc_end: float | None = None  # terminal SOC of the duty (default: the battery's start SOC)
     follow_reference: bool = True  # cap traction at the reference run's power where the train keeps its speed
     catch_up_gain: float = 3.0   # traction power added per relative speed deficit, in rated traction powers
@@ -170,7 +152,7 @@ class MpcLog:
 class Mpc:
     """The receding-horizon controller for one vehicle and one reference (preview) of a duty."""
     name = "mpc"
-    kind = KIND_SETPOINT
+    decide = staticmethod(mpc_decide)
 
     def __init__(self, vehicle, demand, soc_plan=None, options: MpcOptions | None = None, *,
                  soc_plan_dt_s: float | None = None):
@@ -219,15 +201,12 @@ class Mpc:
         self._warm = None
         self._commit_until = -math.inf
 
-    # --- the controller interface (ems.base) ---------------------------------------------------------
-    def parameters(self) -> np.ndarray:
-        return self.fallback_rule.parameters()
+    # --- the controller interface (sim.control) ------------------------------------------------------
+    def parameters(self) -> MpcParams:
+        return MpcParams(self.fallback_rule.parameters())
 
     def initial_state(self) -> np.ndarray:
-        cs = np.zeros(N_SP)
-        cs[SP_TRAC_CAP] = NO_CAP_W
-        cs[SP_TRIM] = 1.0  # the engine never feeds the braking resistor ("Driving the previewed run")
-        return cs
+        return initial_setpoints()  # with the trim flag: see "Driving the previewed run"
 
     def traction_cap_W(self, tau_s: float, v_mps: float) -> float:
         """The DC traction power [W] the train may draw in the next control step: the reference run's largest

@@ -121,7 +121,7 @@ def movement_times(result):
 def reference_demand(vehicle, duty, dt_s: float = 1.0, *, strategy: str = "battery-preferred",
                      sim_dt_s: float = 0.1) -> Demand:
     """Run the reference rule and return its per-interval demand."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.simulator import simulate
     result = simulate(vehicle, duty, make_controller(strategy, vehicle), dt_s=sim_dt_s)
     if not result.completed:

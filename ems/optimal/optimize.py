@@ -12,10 +12,10 @@ import numpy as np
 from ems.optimal.demand import reference_demand
 from ems.optimal.nlp import NlpOptions, optimize
 from ems.optimal.plan_follower import PlanFollower, replay_report
-from ems.rules.strategies import make_controller
+from ems.registry import hybrid_rules, make_controller
 from sim.simulator import simulate
 
-RULES = ("diesel-preferred", "battery-preferred")
+RULES = hybrid_rules()
 
 
 def plan_and_replay(vehicle, duty, *, dt_s=1.0, sim_dt_s=0.1, opts: NlpOptions | None = None, log_every=1):

@@ -20,22 +20,66 @@ interval boundaries, and, if either is outside its tolerance, which block limite
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from ems.base import (
-    KIND_PLAN,
-    NO_CAP_W,
-    OBS_DUTY_DONE,
-    OBS_MODE,
-    OBS_MOVE,
-    OBS_SOC,
-    OBS_T,
-)
+from sim.control import NO_CAP_W, Decision
+from sim.driver import STANDING
 
 FUEL_TOL = 0.01      # replay fuel within 1 % of the plan's
 SOC_TOL = 0.01       # and SOC within 1 percentage point of the plan's at every interval boundary
+
+
+class PlanParams(NamedTuple):
+    """The plan as the compiled follower reads it (N intervals of ``dt_s``, M movements)."""
+    dt_s: float
+    on: np.ndarray             # engine on (1/0) per interval (N)
+    p_gen_W: np.ndarray        # planned generator DC power per interval (N)
+    soc: np.ndarray            # planned SOC at the interval boundaries (N + 1)
+    capacity_Wh: float
+    p_max_W: float             # ceiling of the request
+    soc_tau_s: float           # SOC error -> power correction time constant
+    departures_s: np.ndarray   # the reference run's departure of every movement (M; empty for a trace)
+    arrivals_s: np.ndarray     # and arrival (M)
+    p_trac_max_W: np.ndarray   # traction cap per interval (N)
+
+
+PHASE_KEY, PHASE_START_T = range(2)  # the follower's state: the phase seen last, replay time it began
+
+
+@numba.njit(cache=True)
+def plan_decide(p, cs, obs):
+    """The plan's interval at the reference clock (module docstring): on/off as planned, the planned power
+    plus the SOC correction, traction capped at the reference run's."""
+    n, n_mv = p.on.shape[0], p.departures_s.shape[0]
+    t = obs.t_s
+    t_ref = t
+    if n_mv > 0:
+        m = obs.move
+        moving = obs.mode != STANDING
+        key = 2.0 * m + (1.0 if moving else 0.0)
+        if key != cs[PHASE_KEY]:
+            cs[PHASE_KEY] = key
+            cs[PHASE_START_T] = t
+        if m < 0:
+            start_ref = 0.0
+        elif moving:
+            start_ref = p.departures_s[m]
+        else:
+            start_ref = p.arrivals_s[m]
+        t_ref = start_ref + (t - cs[PHASE_START_T])
+    x = t_ref / p.dt_s
+    k = min(max(int(x + 1e-9), 0), n - 1)
+    on = p.on[k] > 0.5
+    trac_cap = p.p_trac_max_W[k]
+    if not on:
+        return Decision(False, 0.0, NO_CAP_W, trac_cap, obs.duty_done)
+    w = min(max(x - k, 0.0), 1.0)
+    soc_ref = (1.0 - w) * p.soc[k] + w * p.soc[k + 1]
+    req = p.p_gen_W[k] + (soc_ref - obs.soc) * p.capacity_Wh * 3600.0 / p.soc_tau_s
+    return Decision(True, min(max(req, 0.0), p.p_max_W), NO_CAP_W, trac_cap, obs.duty_done)
 
 
 @dataclass(frozen=True)
@@ -51,7 +95,7 @@ class PlanFollower:
     arrivals_s: np.ndarray = None
     soc_tau_s: float = 60.0      # SOC error -> power correction time constant
     name: str = "nlp"
-    kind: int = KIND_PLAN
+    decide = staticmethod(plan_decide)
 
     @classmethod
     def from_plan(cls, plan, vehicle, name="nlp", **options):
@@ -63,49 +107,17 @@ class PlanFollower:
                    np.asarray(d.arrivals_s if d is not None and d.arrivals_s is not None else [], dtype=float),
                    name=name, **options)
 
-    def parameters(self) -> np.ndarray:
-        return np.concatenate([[self.dt_s, len(self.on), self.capacity_Wh, self.p_max_W, self.soc_tau_s,
-                                len(self.departures_s)], self.on, self.p_gen_W, self.soc, self.departures_s,
-                               self.arrivals_s, self.p_trac_max_W])
+    def parameters(self) -> PlanParams:
+        f = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+        return PlanParams(float(self.dt_s), f(self.on), f(self.p_gen_W), f(self.soc), float(self.capacity_Wh),
+                          float(self.p_max_W), float(self.soc_tau_s), f(self.departures_s), f(self.arrivals_s),
+                          f(self.p_trac_max_W))
 
     def initial_state(self) -> np.ndarray:
-        return np.array([-1e9, 0.0])  # [phase key seen last, replay time when that phase began]
+        return np.array([-1e9, 0.0])
 
     def engine_on_at_start(self) -> bool:
         return bool(self.on[0] > 0.5) if len(self.on) else False
-
-
-@numba.njit(cache=True)
-def plan_decide(p, cs, obs):
-    """p = [dt, n, C_Wh, P_max, tau, M, on[n], p_gen[n], soc[n+1], dep[M], arr[M], trac_max[n]];
-    cs = [phase key, replay time at its start]. Returns (on, request, charge cap, traction cap, finished)."""
-    dt, n, cap_wh, p_max, tau, n_mv = p[0], int(p[1]), p[2], p[3], p[4], int(p[5])
-    t = obs[OBS_T]
-    t_ref = t
-    if n_mv > 0:
-        m = int(obs[OBS_MOVE])
-        moving = obs[OBS_MODE] != 0.0
-        key = 2.0 * m + (1.0 if moving else 0.0)
-        if key != cs[0]:
-            cs[0] = key
-            cs[1] = t
-        if m < 0:
-            start_ref = 0.0
-        elif moving:
-            start_ref = p[6 + 3 * n + 1 + m]
-        else:
-            start_ref = p[6 + 3 * n + 1 + n_mv + m]
-        t_ref = start_ref + (t - cs[1])
-    x = t_ref / dt
-    k = min(max(int(x + 1e-9), 0), n - 1)
-    on = p[6 + k] > 0.5
-    trac_cap = p[6 + 3 * n + 1 + 2 * n_mv + k]
-    if not on:
-        return False, 0.0, NO_CAP_W, trac_cap, obs[OBS_DUTY_DONE] != 0.0
-    w = min(max(x - k, 0.0), 1.0)
-    soc_ref = (1.0 - w) * p[6 + 2 * n + k] + w * p[6 + 2 * n + k + 1]
-    req = p[6 + n + k] + (soc_ref - obs[OBS_SOC]) * cap_wh * 3600.0 / tau
-    return True, min(max(req, 0.0), p_max), NO_CAP_W, trac_cap, obs[OBS_DUTY_DONE] != 0.0
 
 
 def replay_report(plan, result) -> dict:

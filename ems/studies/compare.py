@@ -1,7 +1,7 @@
 """``ems compare``: every strategy against the optimum, duty by duty.
 
 For each duty the hybrid vehicle runs the rule strategies (``diesel-preferred``, ``battery-preferred``,
-``ems.rules.strategies``), the MPC (``ems.mpc.controller``) and the two offline optima replayed in the simulator (``nlp``,
+``ems.rules``), the MPC (``ems.mpc.controller``) and the two offline optima replayed in the simulator (``nlp``,
 ``ems.optimal.nlp``; ``dp``, ``ems.optimal.dp``); the baseline vehicle (the diesel 744) runs ``conventional``; and the
 lower bound (``ems.optimal.bound``) says what no strategy can beat. The runs are independent except that the
 MPC's terminal reference is the NLP plan of its duty, so the MPC of a duty starts as soon as that plan
@@ -39,9 +39,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-STRATEGIES = ("conventional", "diesel-preferred", "battery-preferred", "mpc", "nlp", "dp", "bound")
-RULES = ("diesel-preferred", "battery-preferred")
-ON_BASELINE = ("conventional",)          # run on the baseline vehicle (no battery)
+from ems import registry
+
+STRATEGIES = registry.names()
+RULES = registry.hybrid_rules()          # the rules of the hybrid vehicle (``ems sweep``'s default)
+ON_BASELINE = registry.on_baseline()     # run on the baseline vehicle (no battery)
 # the channels the figures use, logged every ``SERIES_DT_S`` (full runs at 0.1 s are 40 MB per duty)
 SERIES_CHANNELS = ("t_s", "v_mps", "soc", "P_gen_dc_W", "P_batt_W", "P_trac_dc_W", "P_aux_W", "P_res_W",
                    "n_eng_rpm", "M_eng_Nm", "engine_on", "fuel_kg")
@@ -90,7 +92,7 @@ def run_task(task: Task) -> dict:
     duty = load_duty(task.duty)
     out = {"duty": duty.name, "strategy": task.strategy, "series": None, "plan_soc": None, "plan": None}
     try:
-        out.update(_RUNNERS[task.strategy](task, vehicle, duty))
+        out.update(_runner(task.strategy)(task, vehicle, duty))
     except (NlpError, DpError, BoundError, ValueError) as exc:
         out["row"] = failed_row(task.strategy, vehicle.name, str(exc))
     out["row"]["compute_s"] = time.perf_counter() - t0
@@ -128,9 +130,8 @@ def _simulated(strategy, vehicle, result, **extra) -> dict:
 
 
 def _rule(task, vehicle, duty):
-    from ems.rules.strategies import make_controller
     from sim.simulator import simulate
-    result = simulate(vehicle, duty, make_controller(task.strategy, vehicle), dt_s=task.setup.dt_s)
+    result = simulate(vehicle, duty, registry.make_controller(task.strategy, vehicle), dt_s=task.setup.dt_s)
     return _simulated(task.strategy, vehicle, result)
 
 
@@ -192,10 +193,14 @@ def _mpc(task, vehicle, duty):
                       qp_p99_ms=rep["qp_p99_ms"], mpc_steps=rep["mpc_steps"])
 
 
-_RUNNERS = {"conventional": _rule, "diesel-preferred": _rule, "battery-preferred": _rule, "mpc": _mpc,
-            "nlp": _nlp, "dp": _dp, "bound": _bound}
+_RUNNERS = {"mpc": _mpc, "nlp": _nlp, "dp": _dp, "bound": _bound}
 # the order in which a duty's tasks are started: the long ones first, so that two workers finish together
-_START_ORDER = ("nlp", "dp", "mpc", "bound", "battery-preferred", "diesel-preferred", "conventional")
+_START_ORDER = ("nlp", "dp", "mpc", "bound") + tuple(reversed(registry.names("rule")))
+
+
+def _runner(strategy):
+    """How a task of ``strategy`` is run: every rule-family strategy alike, the others by name."""
+    return _rule if registry.get(strategy).family == "rule" else _RUNNERS[strategy]
 
 
 # ---- the whole comparison ------------------------------------------------------------------------

@@ -36,7 +36,7 @@ class Job:
 
 def run_job(job: Job) -> dict:
     """Simulate one job; returns {"job", "summary", "series" (or None)}."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.simulator import simulate

@@ -229,7 +229,7 @@ def dumps(obj, **kw) -> str:
 def reproduce(cases: Path, out: Path | None, *, dt_s: float = 0.1, workers: int | None = None,
               progress: bool = True) -> dict:
     """Run the study; write the report to ``out`` (if given); return the JSON object."""
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     jobs = jobs_for(Path(cases), dt_s)

@@ -284,7 +284,7 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
               "rows": rows, "axes": [p for p, _ in axes]}
     if figures:
         from ems.studies.sweep_figures import write_figures
-        result["figures"] = write_figures(rows, strategies, out)
+        result["figures"] = write_figures(totals(rows), strategies, out)
     return result
 
 

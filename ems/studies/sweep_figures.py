@@ -48,9 +48,8 @@ def _legend(ax):
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
 
 
-def write_figures(rows, strategies, out) -> list[str]:
-    from ems.studies.sweep import totals
-    tot = totals(rows)
+def write_figures(tot, strategies, out) -> list[str]:
+    """The figures of a sweep from its totals per scenario and strategy (``ems.studies.sweep.totals``)."""
     if not tot:
         return []
     out = Path(out)

@@ -1,0 +1,91 @@
+"""The one registry of strategies: the command line, ``ems compare``, ``ems sweep`` and ``ems reproduce``
+take their names, their order and how to run them from here.
+
+A strategy is of one *family*, which says how a study runs it:
+
+* ``rule``: a controller made for a vehicle by ``make(vehicle, **options)`` and simulated as it is (the
+  paper's rules; any strategy that decides from what the locomotive sees);
+* ``plan``: an offline optimum over the duty, replayed in the simulator by the plan follower (``nlp``,
+  ``dp``);
+* ``mpc``: the receding-horizon controller with its preview and terminal reference;
+* ``bound``: the lower bound, no simulator run.
+
+Adding a rule-like strategy is its own module plus one entry here; the studies run every ``rule`` the
+same way. Entries are listed in the order the reports show them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+
+@dataclass(frozen=True)
+class Strategy:
+    name: str
+    family: str                  # "rule", "plan", "mpc" or "bound"
+    summary: str                 # one line for --help and the reports
+    make: Callable | None = None  # rule family: make(vehicle, **options) -> controller (``sim.control``)
+    needs_battery: bool = True
+    on_baseline: bool = False    # ``ems compare`` runs it on the baseline (conventional) vehicle
+
+
+def _conventional(vehicle, **options):
+    from ems.rules.conventional import Conventional
+    return Conventional.for_vehicle(vehicle, **options)
+
+
+def _diesel_preferred(vehicle, **options):
+    from ems.rules.hybrid import DieselPreferred
+    return DieselPreferred.for_vehicle(vehicle, **options)
+
+
+def _battery_preferred(vehicle, **options):
+    from ems.rules.hybrid import BatteryPreferred
+    return BatteryPreferred.for_vehicle(vehicle, **options)
+
+
+STRATEGIES: dict[str, Strategy] = {s.name: s for s in (
+    Strategy("conventional", "rule", "diesel 744: load following, 15 min idle, then engine stop (paper V.B)",
+             _conventional, needs_battery=False, on_baseline=True),
+    Strategy("diesel-preferred", "rule", "hybrid: the engine follows the demand, the battery covers its ramp "
+             "(paper V.B)", _diesel_preferred),
+    Strategy("battery-preferred", "rule", "hybrid: the engine charges at its best point below 50 % SOC "
+             "(paper V.B)", _battery_preferred),
+    Strategy("mpc", "mpc", "receding-horizon QP (OSQP) over the duty's preview"),
+    Strategy("nlp", "plan", "fuel-optimal split by NLP (CasADi, IPOPT), replayed"),
+    Strategy("dp", "plan", "fuel-optimal split by dynamic programming, replayed"),
+    Strategy("bound", "bound", "lower bound no split of the reference trajectory can beat"),
+)}
+
+
+def names(family: str | None = None) -> tuple[str, ...]:
+    """Strategy names in the registry's order, optionally of one family."""
+    return tuple(n for n, s in STRATEGIES.items() if family is None or s.family == family)
+
+
+def get(name: str) -> Strategy:
+    """The strategy ``name``; a ValueError naming the known ones otherwise."""
+    try:
+        return STRATEGIES[name]
+    except KeyError:
+        raise ValueError(f"unknown strategy {name!r} (known: {', '.join(STRATEGIES)})") from None
+
+
+def make_controller(name: str, vehicle=None, **options):
+    """The controller of the rule-family strategy ``name`` for ``vehicle``."""
+    s = get(name)
+    if s.family != "rule":
+        raise ValueError(f"strategy {name!r} is not a rule; it is run by ems optimize or the MPC")
+    if vehicle is None:
+        raise ValueError(f"strategy {name!r} needs the vehicle")
+    return s.make(vehicle, **options)
+
+
+def on_baseline() -> tuple[str, ...]:
+    """Strategies ``ems compare`` runs on the baseline (conventional) vehicle."""
+    return tuple(n for n, s in STRATEGIES.items() if s.on_baseline)
+
+
+def hybrid_rules() -> tuple[str, ...]:
+    """Rule-family strategies of the hybrid vehicle."""
+    return tuple(n for n, s in STRATEGIES.items() if s.family == "rule" and not s.on_baseline)

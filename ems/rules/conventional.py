@@ -1,0 +1,64 @@
+"""The diesel 744's rule (paper section V.B): load following with idle shutdown.
+
+The generator set follows the bus demand (traction plus aux), ramped by the engine controller. The
+engine idles for ``idle_shutdown_s`` (15 min, paper section V.B) after every stop and after the end of
+the duty, then stops; it restarts when traction is asked for. The run ends when the engine has stopped
+after the end of the duty, so that the final 15 minutes of idling are in the fuel (the reported duty
+duration ends with the duty, see ``sim.results``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from sim.control import NO_CAP_W, Decision
+from sim.driver import STANDING
+
+T_QUIET, DUTY_END_SEEN = range(2)  # the rule's state: time since traction was last asked for [s], flag
+
+
+class ConventionalParams(NamedTuple):
+    idle_shutdown_s: float
+
+
+@numba.njit(cache=True)
+def conventional_decide(p, cs, obs):
+    """Load following; the engine stops after ``p.idle_shutdown_s`` without traction demand."""
+    traction_wanted = obs.mode != STANDING and not obs.duty_done
+    on = obs.engine_on
+    if obs.duty_done and cs[DUTY_END_SEEN] == 0.0:
+        cs[DUTY_END_SEEN] = 1.0  # end of the duty: a running engine idles its 15 minutes from here
+        cs[T_QUIET] = 0.0
+    if traction_wanted:
+        cs[T_QUIET] = 0.0
+        on = True
+    else:
+        cs[T_QUIET] += obs.dt_s
+        if cs[T_QUIET] >= p.idle_shutdown_s:
+            on = False
+    finished = obs.duty_done and not on
+    return Decision(on, max(obs.p_need_W, 0.0), NO_CAP_W, NO_CAP_W, finished)
+
+
+@dataclass(frozen=True)
+class Conventional:
+    """Diesel 744: load following with 15-minute idle shutdown."""
+    idle_shutdown_s: float = 900.0  # paper, section V.B
+    name: str = "conventional"
+    decide = staticmethod(conventional_decide)
+
+    def parameters(self) -> ConventionalParams:
+        return ConventionalParams(float(self.idle_shutdown_s))
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(2)
+
+    def engine_on_at_start(self) -> bool:
+        return True
+
+    @classmethod
+    def for_vehicle(cls, vehicle, **options):
+        return cls(**options)

@@ -1,0 +1,156 @@
+"""The hybrid 744's rules (paper section V.B, Table IV).
+
+The battery, directly on the bus, takes what the generator set and the loads leave, within its own
+limits and the strategy's charge cap (a cap below the battery's own limit sends the surplus to the
+braking resistor); this is how "charging stops at 95 %" is expressed.
+
+``diesel-preferred``: the engine is the preferred source. While the train moves the generator set
+follows the bus demand up to its maximum; the battery covers what the engine cannot give yet (its power
+ramp and speed-up, Fig. 27) and any demand above its maximum. In deceleration the engine gives nothing
+but what the aux needs and the battery takes the recuperated energy; at standstill the engine charges
+the battery at its best point (least fuel per DC kWh, ``sim.components.genset``). Charging stops at
+95 % SOC. The engine follows the diesel's start-stop rule (it stops after 15 min standing, not while it
+still charges, and restarts on traction demand); our reading: the paper gives the 15 min as protection
+of the engine, which holds for the smaller engine too. After the duty the engine charges the battery to
+95 % at its best point and the run ends there; that charging is in fuel and duration (``after_duty_s``).
+
+``battery-preferred``: the engine is off while SOC stays above 50 %; below, it starts and charges at its
+best point until SOC is back at 95 %, then stops. After the duty it charges to 95 % the same way and
+the run ends once SOC is there. The engine is off when the duty starts.
+
+Options common to both: the thresholds, the charging power (default: the best point), an optional
+minimum on-time (default 0, as in the paper). Engine starts are counted by the simulator.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ems.rules.charging import charge_cap_W, charging_request_W
+from sim.components.genset import best_charging_power_W, max_dc_power_W
+from sim.control import NO_CAP_W
+from sim.control import Decision
+from sim.driver import STANDING
+
+jit = numba.njit(cache=True)
+SOC_TOL = 1e-4  # a threshold counts as reached this close to it (SOC, [-])
+
+
+class DieselPreferredParams(NamedTuple):
+    capacity_Wh: float       # battery capacity, for the charge cap at the stop threshold
+    p_max_W: float           # largest DC power of the generator set
+    p_charge_W: float        # charging power
+    soc_stop: float          # charging stops here
+    soc_end: float           # the run ends once SOC is back here
+    min_on_s: float          # minimum engine on-time
+    idle_shutdown_s: float   # the engine stops after standing this long
+
+
+class BatteryPreferredParams(NamedTuple):
+    capacity_Wh: float
+    p_max_W: float
+    p_charge_W: float
+    soc_stop: float
+    soc_end: float
+    min_on_s: float
+    soc_start: float         # the engine starts below this SOC
+
+
+T_STANDING, T_ON = range(2)   # diesel-preferred state: time standing [s], time since the engine started [s]
+CHARGING = 0                  # battery-preferred state: charging (1/0), and T_ON
+
+
+@dataclass(frozen=True)
+class _Hybrid:
+    """Options shared by the two hybrid rules (defaults: the paper's values)."""
+    capacity_Wh: float               # battery capacity, for the charge cap at the stop threshold
+    p_max_W: float                   # largest DC power of the generator set (``sim.components.genset``)
+    p_charge_W: float                # charging power: the best point by default (``for_vehicle``)
+    soc_stop: float = 0.95           # charging stops here (paper)
+    soc_end: float = 0.95            # the run ends once SOC is back here (paper)
+    min_on_s: float = 0.0            # minimum engine on-time (paper: none)
+
+    def engine_on_at_start(self) -> bool:
+        return True
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(2)
+
+    @classmethod
+    def for_vehicle(cls, vehicle, **options):
+        if not vehicle.battery.present:
+            raise ValueError(f"strategy {cls.name!r} needs a battery; vehicle {vehicle.name!r} has none")
+        eng, gen = vehicle.engine, vehicle.generator
+        if options.get("p_charge_W") is None:
+            options["p_charge_W"] = best_charging_power_W(eng, gen)
+        return cls(capacity_Wh=vehicle.battery.capacity_Wh, p_max_W=max_dc_power_W(eng, gen), **options)
+
+
+@jit
+def diesel_preferred_decide(p, cs, obs):
+    """Diesel-preferred hybrid; see the module docstring."""
+    dt, soc, p_need = obs.dt_s, obs.soc, obs.p_need_W
+    was_on = obs.engine_on
+    cap = min(charge_cap_W(soc, p.soc_stop, p.capacity_Wh, dt), obs.p_ch_max_W)
+    cs[T_ON] = cs[T_ON] + dt if was_on else 0.0
+    if obs.duty_done:
+        target_cap = charge_cap_W(soc, p.soc_end, p.capacity_Wh, dt)
+        charge = soc < p.soc_end - SOC_TOL
+        on = charge or (was_on and cs[T_ON] < p.min_on_s)
+        req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, min(target_cap, obs.p_ch_max_W),
+                                 obs.p_dis_max_W) if on else 0.0
+        return Decision(on, req, target_cap, NO_CAP_W, not on)
+    if obs.mode == STANDING:
+        cs[T_STANDING] += dt
+        charge = soc < p.soc_stop - SOC_TOL
+        on = was_on and (charge or cs[T_STANDING] < p.idle_shutdown_s or cs[T_ON] < p.min_on_s)
+        req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if charge \
+            else min(max(p_need, 0.0), p.p_max_W)
+        return Decision(on, req, cap, NO_CAP_W, False)
+    cs[T_STANDING] = 0.0
+    # moving: follow the demand; in braking the demand is negative, so the battery takes the recuperation
+    return Decision(True, min(max(p_need, 0.0), p.p_max_W), cap, NO_CAP_W, False)
+
+
+@jit
+def battery_preferred_decide(p, cs, obs):
+    """Battery-preferred hybrid; see the module docstring."""
+    dt, soc, p_need = obs.dt_s, obs.soc, obs.p_need_W
+    was_on = obs.engine_on
+    done = obs.duty_done
+    cs[T_ON] = cs[T_ON] + dt if was_on else 0.0
+    stop = p.soc_end if done else p.soc_stop
+    if soc < p.soc_start or (done and soc < p.soc_end - SOC_TOL):
+        cs[CHARGING] = 1.0
+    elif soc >= stop - SOC_TOL:
+        cs[CHARGING] = 0.0
+    on = cs[CHARGING] != 0.0 or (was_on and cs[T_ON] < p.min_on_s)
+    cap = min(charge_cap_W(soc, stop, p.capacity_Wh, dt), obs.p_ch_max_W)
+    req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if on else 0.0
+    return Decision(on, req, cap, NO_CAP_W, done and not on)
+
+
+@dataclass(frozen=True)
+class DieselPreferred(_Hybrid):
+    idle_shutdown_s: float = 900.0   # the diesel's start-stop rule, kept for the smaller engine
+    name: str = "diesel-preferred"
+    decide = staticmethod(diesel_preferred_decide)
+
+    def parameters(self) -> DieselPreferredParams:
+        return DieselPreferredParams(*(float(getattr(self, f)) for f in DieselPreferredParams._fields))
+
+
+@dataclass(frozen=True)
+class BatteryPreferred(_Hybrid):
+    soc_start: float = 0.50          # the engine starts below this SOC (paper)
+    name: str = "battery-preferred"
+    decide = staticmethod(battery_preferred_decide)
+
+    def parameters(self) -> BatteryPreferredParams:
+        return BatteryPreferredParams(*(float(getattr(self, f)) for f in BatteryPreferredParams._fields))
+
+    def engine_on_at_start(self) -> bool:
+        return False
