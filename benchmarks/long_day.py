@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def main():
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.channels import N_CHANNELS
     from sim.cases.duties import load_duty

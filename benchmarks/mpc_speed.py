@@ -27,7 +27,7 @@ def duty_study(duty_path: str) -> dict:
     from ems.optimal.dp import fuel_at_start_soc_kg
     from ems.mpc.controller import mpc_for, mpc_report
     from ems.optimal.optimize import plan_and_replay
-    from ems.rules.strategies import make_controller
+    from ems.registry import make_controller
     from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.cases.perturbations import PERTURBATIONS

@@ -12,7 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ems.rules.strategies import Conventional  # noqa: E402
+from ems.rules.conventional import Conventional  # noqa: E402
 from sim.cases.vehicles import load_vehicle  # noqa: E402
 from sim.cases.duties import load_duty  # noqa: E402
 from sim.simulator import simulate  # noqa: E402

@@ -19,11 +19,10 @@ For a speed trace, which has no stops to align to, the clock is the real clock.
 An overdue wait: the departure is unknown
 -----------------------------------------
 A held clock alone would show the departure ``hold_s`` ahead for as long as the train waits. A controller
-that plans on that preview keeps preparing for a departure that does not come: on duty 8 with the dwells
-50 % longer the MPC kept its engine running through each 300-s overdue wait before the heavy draws (the
-next block, seen through the held clock, always held the draw), filled the battery to 100 % and sent
-42 kWh to the braking resistor (0.04 kWh on the duty as planned): 24.5 kg of fuel against 16.3 kg for
-the battery-preferred rule on the same duty (15.4 kg with the wait below). So the clock also says how
+that plans on that preview keeps preparing for a departure that does not come: it keeps its engine
+running through the overdue wait before a heavy draw (the next block, seen through the held clock,
+always holds the draw), fills the battery and sends the rest to the braking resistor. So the clock also
+says how
 much longer the train is expected to stand (``PreviewPosition.wait_s``): a wait that has overrun the
 reference (``overdue_s``: the time stood since the clock was held; at an unplanned stop, since the
 train stopped) is expected to overrun by as much again (``expected_wait_s``: the median of a duration of

@@ -1,8 +1,8 @@
-"""A certified lower bound on the fuel of a duty: a linear relaxation solved by HiGHS (``scipy.optimize.linprog``).
+"""A lower bound on the fuel of a duty: a linear relaxation solved by HiGHS (``scipy.optimize.linprog``).
 
 Why not qpsolvers: with quadratic losses replaced by tangent cuts the relaxation is a linear programme, and
-qpsolvers hands HiGHS a (zero) Hessian, which sends it to its QP solver: 80 s on duty 5 against 2-3 s for
-the LP interior-point/simplex path that ``linprog(method="highs")`` takes (same HiGHS library).
+qpsolvers hands HiGHS a (zero) Hessian, which sends it to its QP solver, more than an order of magnitude
+slower than the LP path that ``linprog(method="highs")`` takes (same HiGHS library).
 
 Same demand as ``ems.optimal.nlp`` and ``ems.optimal.dp`` (``ems.optimal.demand``: the reference trajectory, interval by interval).
 Variables per interval: generator set DC power ``P``, fuel rate ``f``, battery terminal power ``b``, battery
