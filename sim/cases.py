@@ -54,7 +54,7 @@ class _FrictionOnly(NamedTuple):
     peak_pressure_Pa: float
 KMH = 1.0 / 3.6
 
-# wagon resistance (N/kN, V in km/h; parameters.md: Czech formulas) and rotating-mass coefficients
+# wagon resistance (N/kN, V in km/h; cases/SOURCES.md#wagons: Czech formulas) and rotating-mass coefficients
 # (Table III: passenger coach 1.05-1.06, freight car 1.04-1.12; the middle of each range)
 WAGON_RESISTANCE = {"P4": (1.35, 0.0008, 0.00033), "T4": (1.3, 0.0, 0.00033), "T2": (1.7, 0.0033, 0.00018),
                     "U4": (2.0, 0.0, 0.0008), "U2": (2.0, 0.0, 0.00125)}

@@ -1,8 +1,8 @@
 """Train dynamics: resistance, adhesion, tractive-effort limit, acceleration and speed (eqs. 33-35).
 
 Specific resistances follow the Czech convention: N per kN of weight, with the speed V in km/h,
-``r = a + b V + c V^2``; a grade of i per mille adds i N/kN (parameters.md). SI inside: forces in N,
-masses in kg, speeds in m/s.
+``r = a + b V + c V^2``; a grade of i per mille adds i N/kN (cases/SOURCES.md#resistance). SI inside:
+forces in N, masses in kg, speeds in m/s.
 """
 from sim import xp_numba as xp
 from sim.backend import equation
