@@ -61,7 +61,8 @@ def _citations(name: str, data: bytes, pattern: re.Pattern) -> list[tuple[str, i
 
 def test_the_scan_sees_the_case_files_and_sources():
     assert "cases/SOURCES.md" in FILES and "cases/vehicles/hybrid744.toml" in FILES
-    assert "sim/vehicle.py" in FILES and "cases/maps/cat_c15_bsfc_map.csv" in FILES
+    assert "cases/maps/cat_c15_bsfc_map.csv" in FILES
+    assert sum(name.endswith(".py") for name in FILES) > 20  # the packages, wherever they sit
 
 
 def test_nothing_cites_a_file_outside_the_repository():
