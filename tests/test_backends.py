@@ -28,6 +28,7 @@ def cases_for(v):
         (vehicle.effective_mass_kg, lambda: (74e3, 1.2, U(0, 2e6), 1.08)),
         (vehicle.acceleration_mps2, lambda: (U(-2e5, 2e5), U(0, 5e4), U(8e4, 2e6))),
         (vehicle.step_kinematics, lambda: (U(0, 25), U(-1, 1), 0.1)),
+        (motor.three_phase_power_W, lambda: (U(300, 900), U(100, 1000), U(0.7, 1.0))),
         (motor.terminal_voltage_V, lambda: (w_m(), U(600, 900), m)),
         (motor.flux_ratio, lambda: (w_m(), U(600, 900), m)),
         (motor.noload_loss_W, lambda: (w_m(), U(600, 900), m)),
@@ -78,7 +79,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 44
+N_CASES = 45
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

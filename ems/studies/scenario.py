@@ -46,7 +46,7 @@ from pathlib import Path
 import tomli_w
 
 from sim.cases.vehicles import ENGINE as ENGINE_SCHEMA
-from sim.cases.vehicles import VEHICLE
+from sim.cases.vehicles import VEHICLE, three_phase_power_W
 from sim.cases.schema import Int, Num, Table
 
 MASS_LIMIT_T = 74.0          # paper: the 744's nominal weight, 74 t (four axles: 18.5 t axle load)
@@ -249,7 +249,7 @@ def make_scenario(base_file, base: dict, assignments: dict) -> tuple[dict, dict]
                 lo["adhesion_mass_t"] = round(min(lo0["adhesion_mass_t"] + delta_t, lo["mass_t"]), 6)
     installed = (b["cells_in_series"] * b["strings_in_parallel"] * b["cell_capacity_Ah"] * b["cell_nominal_V"] / 1e3
                  if b is not None else 0.0)
-    gen_kW = math.sqrt(3.0) * g["rated_voltage_V"] * g["rated_current_A"] * g["power_factor"] / 1e3  # eq. 28
+    gen_kW = three_phase_power_W(g["rated_voltage_V"], g["rated_current_A"], g["power_factor"]) / 1e3  # eq. 28
     info = {"engine_model": eng_name, "engine_kW": eng_kW, "generator_kW": round(gen_kW, 3),
             "installed_kWh": round(installed, 6), "strings_in_parallel": b["strings_in_parallel"] if b is not None else 0,
             "battery_mass_t": None if m_bat is None else round(m_bat / 1e3, 6),

@@ -403,12 +403,19 @@ def machine_losses(p_el_nominal_W, p_mech_nominal_W, joule_share):
     return joule_share * total, (1.0 - joule_share) * total
 
 
+def three_phase_power_W(voltage_V, current_A, power_factor) -> float:
+    """Rated electric power of a three-phase machine [W] from its plate (numpy backend of
+    ``sim.components.motor.three_phase_power_W``: eq. 20 for the motor, eq. 28 for the generator)."""
+    from sim.components import motor as mot_eq
+    return float(on(mot_eq.three_phase_power_W, xp_numpy)(voltage_V, current_A, power_factor))
+
+
 def _check_vehicle(path, v):
     """The checks between the fields of a vehicle file (each field's own range is in ``VEHICLE``)."""
     lo = v["locomotive"]
     _at_most(path, "locomotive.adhesion_mass_t", lo["adhesion_mass_t"], "locomotive.mass_t", lo["mass_t"])
     t = v["traction_motor"]
-    m_pel = math.sqrt(3.0) * t["rated_voltage_V"] * t["rated_current_A"] * t["power_factor"]  # eq. 20
+    m_pel = three_phase_power_W(t["rated_voltage_V"], t["rated_current_A"], t["power_factor"])  # eq. 20
     if m_pel <= t["rated_power_kW"] * 1e3:
         raise CaseError(path, "traction_motor.rated_current_A",
                         f"gives an electric input {m_pel / 1e3:.1f} kW not above the rated output "
@@ -457,7 +464,7 @@ def load_vehicle(path) -> Vehicle:
 
     g = v["generator"]
     g_w = g["rated_speed_rpm"] * RPM
-    p_el_n = math.sqrt(3.0) * g["rated_voltage_V"] * g["rated_current_A"] * g["power_factor"]  # eq. 28
+    p_el_n = three_phase_power_W(g["rated_voltage_V"], g["rated_current_A"], g["power_factor"])  # eq. 28
     p_mech_n = p_el_n / g["rated_efficiency"]
     g_j, g_0 = machine_losses(p_el_n, p_mech_n, g["joule_share"])                               # eqs. 26-27
     gen = GeneratorParams(noload_loss_W=g_0, joule_loss_W=g_j, rated_torque_Nm=p_mech_n / g_w, rated_speed_radps=g_w,
@@ -472,7 +479,7 @@ def load_vehicle(path) -> Vehicle:
     t = v["traction_motor"]
     m_P = t["rated_power_kW"] * 1e3
     m_U = t["rated_voltage_V"]
-    m_pel = math.sqrt(3.0) * m_U * t["rated_current_A"] * t["power_factor"]  # eq. 20 (second)
+    m_pel = three_phase_power_W(m_U, t["rated_current_A"], t["power_factor"])  # eq. 20 (second)
     m_j, m_0 = machine_losses(m_pel, m_P, t["joule_share"])                   # eqs. 21-22
     mot = MotorParams(
         count=t["count"], rated_power_W=m_P, rated_speed_radps=t["rated_speed_rpm"] * RPM, rated_voltage_V=m_U,

@@ -1,7 +1,8 @@
 """Traction generator (PMSG GSV 280 in the hybrid; the 744's synchronous alternator uses the same
 form with its own rating) and rectifier (eqs. 26-32).
 
-* nominal loss, eq. 28: ``dP_n = M_n omega_n - sqrt(3) U1n I1n cos(phi_n)``, from the rated efficiency;
+* nominal loss, eq. 28: ``dP_n = M_n omega_n - sqrt(3) U1n I1n cos(phi_n)``, from the rated efficiency
+  (the three-phase power is ``sim.components.motor.three_phase_power_W``, one form for both machines);
 * split 0.5 no-load / 0.5 Joule, eqs. 26-27 (computed in ``sim.cases.vehicles``);
 * loss at any point, eq. 29: ``dP = P0n (omega / omega_n) + Pjn (M / M_n)^2``;
 * electric output, eqs. 30-31: ``P_el = M omega - dP`` in both quadrants (M < 0: motoring);

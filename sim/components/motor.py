@@ -12,13 +12,22 @@ no-load losses linear in speed and quadratic in voltage, constant winding resist
 * forward path, eqs. 13-14: ``P_el = M omega + P0 + Pj``, for motoring and recuperation alike;
 * backward path, eqs. 15/17 and 18/19: the same relation solved for M (a quadratic), with the root
   that tends to ``(P_el - P0) / omega`` for small losses (the paper's "minus sign" root);
-* nominal losses, eqs. 20-22: ``dP_n = sqrt(3) U1n I1n cos(phi_n) - P_n``, split 0.6 Joule / 0.4 no-load
-  (computed in ``sim.cases.vehicles`` from the rating plate).
+* nominal losses, eqs. 20-22: ``dP_n = sqrt(3) U1n I1n cos(phi_n) - P_n`` (``three_phase_power_W``, which
+  the generator's eq. 28 uses too), split 0.6 Joule / 0.4 no-load (computed in ``sim.cases.vehicles``
+  from the rating plate).
 
 The traction converter and the gearbox have constant efficiencies (section IV.A).
 """
 from sim import xp_numba as xp
 from sim.backend import equation
+
+
+@equation
+def three_phase_power_W(voltage_V, current_A, power_factor):
+    """Electric power of a three-phase machine [W], ``sqrt(3) U I cos(phi)`` from the line voltage [V],
+    line current [A] and power factor: the motor's rated electric input (eq. 20, second form) and the
+    generator's rated electric output (eq. 28), from their rating plates."""
+    return xp.sqrt(3.0) * voltage_V * current_A * power_factor
 
 
 @equation
