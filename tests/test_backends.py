@@ -63,6 +63,7 @@ def cases_for(v):
         (battery.power_limits_W, lambda: (U(0.1, 1), 0.1, b)),
         (battery.soc_after, lambda: (U(0.1, 1), U(-1400, 1400), 0.1, b)),
         (aux.aux_power_W, lambda: (1.0, 1.0, U(0, 4e5), 4.03e5, U(-1e6, 1e6), 1.46e6, 1.0, a)),
+        (aux.engine_aux_W, lambda: (float(RNG.integers(0, 2)), U(-1e4, 4.5e5), e, m, a)),
         (aux.reservoir_pressure_bar, lambda: (U(8, 10), 1.0, 10.0, U(0, 1e6), 0.1, a)),
         (aux.compressor_state, lambda: (U(8, 10.5), 1.0, a)),
     ]
@@ -79,7 +80,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 45
+N_CASES = 46
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

@@ -18,7 +18,7 @@ nothing is re-written by hand. What the optimisers need over an interval of leng
 
 ``engine_aux(on, p_mech)``
     The part of the aux demand that depends on the engine (its cooling, ``aux_power_W`` with and without
-    the engine), which is the only aux term the split changes.
+    the engine: ``sim.components.aux.engine_aux_W``), which is the only aux term the split changes.
 
 ``fuel_convex(p_dc)``
     For gradient-based solvers: the lower convex envelope of the generator set's steady fuel curve
@@ -156,13 +156,10 @@ def plant_functions(vehicle, dt_s: float) -> PlantFunctions:
     battery = ca.Function("battery", [soc, pb], [soc_after(soc, i, dt_s, bat), i, resistance(bat) * i * i, p_dis, p_ch],
                           ["soc", "p_batt_W"], ["soc_next", "current_A", "loss_W", "p_dis_max_W", "p_ch_max_W"])
 
-    aux_w = on(aux_eq.aux_power_W, xp_casadi)
     u = ca.SX.sym("on")
     pm = ca.SX.sym("p_mech_W")
-    trac_rated = mot.count * mot.rated_power_W
-    eng_part = aux_w(1.0, u, pm, eng.rated_power_W, 0.0, trac_rated, 0.0, aux) \
-        - aux_w(1.0, 0.0, 0.0, eng.rated_power_W, 0.0, trac_rated, 0.0, aux)
-    engine_aux = ca.Function("engine_aux", [u, pm], [eng_part], ["on", "p_mech_W"], ["p_aux_engine_W"])
+    engine_aux = ca.Function("engine_aux", [u, pm], [on(aux_eq.engine_aux_W, xp_casadi)(u, pm, eng, mot, aux)],
+                             ["on", "p_mech_W"], ["p_aux_engine_W"])
     p_max = max_dc_power_W(eng, gen)
     grid = np.linspace(0.0, p_max, 2001)
     fuel_g, _, _, pm_g, _ = (np.asarray(v).ravel() for v in genset.map(len(grid))(grid))

@@ -53,13 +53,8 @@ class Demand:
 
 
 def engine_aux_W(vehicle, engine_on, p_mech_W):
-    """Engine-dependent aux demand [W] (numpy backend of ``sim.components.aux.aux_power_W``)."""
-    f = on(aux_eq.aux_power_W, xp_numpy)
-    eng, mot, aux = vehicle.engine, vehicle.motor, vehicle.aux
-    rated = mot.count * mot.rated_power_W
-    zeros = np.zeros_like(np.asarray(p_mech_W, dtype=float))
-    return (f(1.0, engine_on, p_mech_W, eng.rated_power_W, zeros, rated, zeros, aux)
-            - f(1.0, 0.0, 0.0, eng.rated_power_W, zeros, rated, zeros, aux))
+    """Engine-dependent aux demand [W] of ``vehicle`` (numpy backend of ``sim.components.aux.engine_aux_W``)."""
+    return on(aux_eq.engine_aux_W, xp_numpy)(engine_on, p_mech_W, vehicle.engine, vehicle.motor, vehicle.aux)
 
 
 def steps_per_interval(dt_s: float, sim_dt_s: float) -> int:

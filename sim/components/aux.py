@@ -11,6 +11,9 @@ and found a constant mean too crude. Each consumer here has its own input:
 With the engine stopped the engine cooling is off, so the hybrid's aux power is lower; a locomotive
 without a battery has no source with the engine stopped and is shut down (nothing runs).
 A constant mean is the special case of equal minimum and maximum powers and no compressor.
+
+``engine_aux_W`` is the part of the demand that the engine's state changes (its cooling), which the
+optimisers add to a demand recorded without it.
 """
 from sim import xp_numba as xp
 from sim.backend import equation
@@ -25,6 +28,16 @@ def aux_power_W(awake, engine_on, engine_power_W, engine_rated_W, traction_power
     tm = p.tm_fan_min_W + (p.tm_fan_max_W - p.tm_fan_min_W) * tm_load
     eng = engine_on * (p.eng_fan_min_W + (p.eng_fan_max_W - p.eng_fan_min_W) * eng_load)
     return awake * (p.grid24_W + tm + eng + compressor_on * p.compressor_W)
+
+
+@equation
+def engine_aux_W(engine_on, p_mech_W, eng, mot, aux):
+    """Engine-dependent aux demand [W]: ``aux_power_W`` (awake, no traction load, compressor off) with the
+    engine in state ``engine_on`` at mechanical power ``p_mech_W`` [W], minus the same with the engine off;
+    i.e. the engine cooling, between its minimum and maximum in proportion to the engine's load."""
+    rated = mot.count * mot.rated_power_W
+    return (aux_power_W(1.0, engine_on, p_mech_W, eng.rated_power_W, 0.0, rated, 0.0, aux)
+            - aux_power_W(1.0, 0.0, 0.0, eng.rated_power_W, 0.0, rated, 0.0, aux))
 
 
 @equation
