@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim import xp_casadi, xp_numpy
-from sim.components import aux, battery, engine, engine_control, generator, motor, vehicle
+from sim.components import aux, battery, engine, engine_control, generator, genset, motor, vehicle
 from sim.backend import _REGISTRY, on
 
 RNG = np.random.default_rng(7)
@@ -56,6 +56,9 @@ def cases_for(v):
         (engine.engine_step, lambda: (w_e(), 1.0, w_e(), U(0, 2500), 0.1, e)),
         (engine_control.ramp_W, lambda: (U(0, 4e5), U(0, 4e5), 0.1, e)),
         (engine_control.optimal_speed_radps, lambda: (U(0, 4e5), e)),
+        (engine_control.operating_speed_radps, lambda: (U(-1e4, 4.5e5), e)),
+        (genset.genset_at_speed, lambda: (w_e(), U(0, 3.5e5), e, g)),
+        (genset.steady_genset, lambda: (U(0, 3.9e5), e, g)),
         (battery.open_circuit_V, lambda: (U(0, 1), b)),
         (battery.resistance_ohm, lambda: (b,)),
         (battery.current_A, lambda: (U(-1e6, 1e6), U(0.1, 1), b)),
@@ -80,7 +83,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 46
+N_CASES = 49
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

@@ -5,11 +5,12 @@ nothing is re-written by hand. What the optimisers need over an interval of leng
 
 ``genset(p_dc)``
     The generator set in steady state at a DC power request, as the simulator's engine controller runs it
-    (``sim.plant`` step 5): rectifier (``rectifier_ac_power_W``), operating-line speed
-    (``optimal_speed_radps``, Fig. 12) clipped to the speed range, generator torque for that output
-    (eqs. 29-31 inverted, ``torque_for_power_Nm``), engine fuel rate at that speed and torque
-    (``fuel_rate_kgps``, the map of Fig. 10 with the Willans no-load line), engine mechanical power.
-    Outputs ``(fuel [kg/s], omega [rad/s], torque [N m], p_mech [W], torque margin to eq. 2 [N m])``.
+    (``sim.plant`` step 5), i.e. ``sim.components.genset.steady_genset``: rectifier
+    (``rectifier_ac_power_W``), operating-line speed (``optimal_speed_radps``, Fig. 12) clipped to the speed
+    range, generator torque for that output (eqs. 29-31 inverted, ``torque_for_power_Nm``), engine fuel rate
+    at that speed and torque (``fuel_rate_kgps``, the map of Fig. 10 with the Willans no-load line), engine
+    mechanical power. Outputs ``(fuel [kg/s], omega [rad/s], torque [N m], p_mech [W], torque margin to
+    eq. 2 [N m])``.
 
 ``battery(soc, p_batt)``
     One interval of the pack at a constant terminal power: current (eqs. 11-12 closed form), SOC after
@@ -53,9 +54,7 @@ import numpy as np
 
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
-from sim.components import engine as eng_eq
-from sim.components import engine_control as ctl_eq
-from sim.components import generator as gen_eq
+from sim.components import genset as genset_eq
 from sim import xp_casadi
 from sim.backend import on
 
@@ -130,19 +129,9 @@ def battery_rollout(vehicle, n: int) -> ca.Function:
 
 def plant_functions(vehicle, dt_s: float) -> PlantFunctions:
     """The CasADi functions of ``vehicle``'s source side for intervals of ``dt_s``."""
-    from sim.components.genset import max_dc_power_W
     eng, gen, bat, aux, mot = vehicle.engine, vehicle.generator, vehicle.battery, vehicle.aux, vehicle.motor
-    rect_ac = on(gen_eq.rectifier_ac_power_W, xp_casadi)
-    speed = on(ctl_eq.optimal_speed_radps, xp_casadi)
-    torque_for = on(gen_eq.torque_for_power_Nm, xp_casadi)
-    fuel = on(eng_eq.fuel_rate_kgps, xp_casadi)
-    maxtrq = on(eng_eq.max_torque_Nm, xp_casadi)
-
     p = ca.SX.sym("p_dc_W")
-    p_ac = rect_ac(p, gen)
-    w = xp_casadi.clip(speed(p_ac, eng), eng.idle_speed_radps, eng.max_speed_radps)
-    m = torque_for(w, p_ac, gen)
-    genset = ca.Function("genset", [p], [fuel(w, m, 1.0, eng), w, m, m * w, maxtrq(w, eng) - m],
+    genset = ca.Function("genset", [p], list(on(genset_eq.steady_genset, xp_casadi)(p, eng, gen)),
                          ["p_dc_W"], ["fuel_kgps", "omega_radps", "torque_Nm", "p_mech_W", "torque_margin_Nm"])
 
     current = on(bat_eq.current_A, xp_casadi)
@@ -160,7 +149,7 @@ def plant_functions(vehicle, dt_s: float) -> PlantFunctions:
     pm = ca.SX.sym("p_mech_W")
     engine_aux = ca.Function("engine_aux", [u, pm], [on(aux_eq.engine_aux_W, xp_casadi)(u, pm, eng, mot, aux)],
                              ["on", "p_mech_W"], ["p_aux_engine_W"])
-    p_max = max_dc_power_W(eng, gen)
+    p_max = genset_eq.max_dc_power_W(eng, gen)
     grid = np.linspace(0.0, p_max, 2001)
     fuel_g, _, _, pm_g, _ = (np.asarray(v).ravel() for v in genset.map(len(grid))(grid))
     fuel_convex, p_convex = _envelope(grid, fuel_g)

@@ -12,7 +12,7 @@ backend, ``sim.backend.on``):
   (default 51) and at the best point (``sim.components.genset``, so that the grid does not miss it), with the
   generator set's steady fuel rate at that power (``sim.components.genset.steady_points``: operating line,
   inverted generator map, fuel map with its Willans no-load line) and the engine-cooling aux
-  (``sim.components.aux.aux_power_W``);
+  (``sim.components.aux.engine_aux_W``);
 * transition: ``P_batt = P_trac + P_aux - P``; braking power beyond the battery's charge limit goes to the
   resistor or the mechanical brakes; a discharge beyond ``power_limits_W`` is infeasible;
   ``soc' = soc_after(soc, current_A(P_batt, soc), dt)`` (eqs. 11-12);
@@ -97,7 +97,7 @@ def _controls(vehicle, levels, levels_W=None):
     pts = steady_points(eng, gen, p)
     if not np.all(pts.feasible):
         raise DpError("grid", "an on-level lies beyond the engine's maximum torque")
-    fan = engine_aux_W(vehicle, 1.0, pts.speed_radps * pts.torque_Nm)
+    fan = engine_aux_W(vehicle, 1.0, pts.p_mech_W)
     return np.concatenate([[0.0], p]), np.concatenate([[0.0], pts.fuel_kgps]), np.concatenate([[0.0], fan])
 
 

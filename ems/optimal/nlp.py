@@ -331,8 +331,8 @@ def start_fuel_kg(vehicle) -> float:
     from sim.components.genset import steady_points
     eng, gen = vehicle.engine, vehicle.generator
     pt = steady_points(eng, gen, [best_charging_power_W(eng, gen)])
-    w, m, mdot = pt.speed_radps[0], pt.torque_Nm[0], pt.fuel_kgps[0]
-    efficiency = w * m / (mdot * eng.fuel_lhv_Jpkg)
+    w, mdot = pt.speed_radps[0], pt.fuel_kgps[0]
+    efficiency = pt.p_mech_W[0] / (mdot * eng.fuel_lhv_Jpkg)
     return 0.5 * eng.inertia_kgm2 * (w * w - eng.idle_speed_radps ** 2) / (efficiency * eng.fuel_lhv_Jpkg)
 
 

@@ -319,25 +319,26 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
 
 def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed=300):
     """Fig. 12: for each generator electric output, the engine speed of least fuel flow [rad/s], found on
-    the fuel map through the generator's inverted map; made non-decreasing in power so that a ramped
-    power demand gives a monotone speed demand. Evaluated with the numpy backend of the same equations."""
+    the fuel map through the generator's inverted map (the generator set at each speed of a grid,
+    ``sim.components.genset.genset_at_speed``); made non-decreasing in power so that a ramped power demand
+    gives a monotone speed demand. Evaluated with the numpy backend of the same equations."""
     from sim.components import engine as eng_eq
     from sim.components import generator as gen_eq
-    fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
+    from sim.components import genset as genset_eq
+    at_speed = on(genset_eq.genset_at_speed, xp_numpy)
     maxtrq = on(eng_eq.max_torque_Nm, xp_numpy)
-    torque_for = on(gen_eq.torque_for_power_Nm, xp_numpy)
     gen_power = on(gen_eq.electric_power_W, xp_numpy)
     w = np.linspace(eng.idle_speed_radps, eng.max_speed_radps, n_speed)
     p_max = float(np.max(gen_power(w, maxtrq(w, eng), gen)))
     powers = np.linspace(0.0, p_max, n_power)
     speeds = np.empty(n_power)
     for k, p_el in enumerate(powers):
-        m = torque_for(w, np.full_like(w, p_el), gen)
-        feasible = (m <= maxtrq(w, eng) + 1e-9) & np.isclose(gen_power(w, m, gen), p_el, rtol=1e-9, atol=1e-3)
+        fuel, m, m_max = at_speed(w, np.full_like(w, p_el), eng, gen)
+        feasible = (m <= m_max + 1e-9) & np.isclose(gen_power(w, m, gen), p_el, rtol=1e-9, atol=1e-3)
         if not np.any(feasible):
             speeds[k] = eng.max_speed_radps
             continue
-        rate = np.where(feasible, fuel(w, m, 1.0, eng), np.inf)
+        rate = np.where(feasible, fuel, np.inf)
         speeds[k] = w[int(np.argmin(rate))]
     return powers, np.maximum.accumulate(speeds)
 

@@ -4,8 +4,12 @@ For a DC power request ``P_dc`` the plant's engine controller (``sim.plant``, st
 for ``P_ac = P_dc / eta_rect``, runs the engine at the operating-line speed for ``P_ac`` (Fig. 12) and
 loads it with the generator torque that gives ``P_ac`` (eqs. 29-31 inverted). In steady state (no speed
 change) the engine's torque is that load torque, so its fuel rate is ``fuel(omega, M)`` (eq. 2 map).
-``charging_points`` evaluates this chain on an array of powers with the numpy backend of the same
-equations; the best point for charging is the power of least fuel per DC energy delivered.
+
+The chain is written once, as equations: ``genset_at_speed`` (the set at a given engine speed, which the
+case loader's search for the operating line evaluates) and ``steady_genset`` (the whole chain from the
+DC power, which the CasADi plant of the optimisers evaluates). ``steady_points`` / ``charging_points``
+evaluate it on arrays of powers with the numpy backend; the best point for charging is the power of
+least fuel per DC energy delivered.
 """
 from __future__ import annotations
 
@@ -13,11 +17,34 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.components import engine as eng_eq
-from sim.components import engine_control as ctl_eq
-from sim.components import generator as gen_eq
 from sim import xp_numpy
-from sim.backend import on
+from sim.backend import equation, on
+from sim.components.engine import fuel_rate_kgps, max_torque_Nm
+from sim.components.engine_control import operating_speed_radps
+from sim.components.generator import rectifier_ac_power_W, torque_for_power_Nm
+
+
+@equation
+def genset_at_speed(omega_radps, p_ac_W, eng, gen):
+    """The generator set in steady state at engine speed ``omega_radps`` [rad/s] delivering the generator
+    electric output ``p_ac_W`` [W]: ``(fuel [kg/s], torque [N m], full-load torque [N m])``. The torque is
+    the generator's for that output (eqs. 29-31 inverted), which is the engine's brake torque with no speed
+    change; the fuel is the map's at that speed and torque (Fig. 10, Willans line below zero torque); the
+    full-load torque is eq. 2's at that speed."""
+    m = torque_for_power_Nm(omega_radps, p_ac_W, gen)
+    return fuel_rate_kgps(omega_radps, m, 1.0, eng), m, max_torque_Nm(omega_radps, eng)
+
+
+@equation
+def steady_genset(p_dc_W, eng, gen):
+    """The generator set in steady state at a DC power request ``p_dc_W`` [W], as the engine controller runs
+    it: rectifier (``rectifier_ac_power_W``), operating-line speed within [idle, max] (Fig. 12,
+    ``operating_speed_radps``), then ``genset_at_speed``. Returns ``(fuel [kg/s], omega [rad/s],
+    torque [N m], p_mech [W], torque margin to eq. 2's full-load torque [N m])``."""
+    p_ac = rectifier_ac_power_W(p_dc_W, gen)
+    w = operating_speed_radps(p_ac, eng)
+    fuel, m, m_max = genset_at_speed(w, p_ac, eng, gen)
+    return fuel, w, m, m * w, m_max - m
 
 
 class ChargingPoints(NamedTuple):
@@ -26,20 +53,16 @@ class ChargingPoints(NamedTuple):
     speed_radps: np.ndarray
     torque_Nm: np.ndarray
     feasible: np.ndarray          # the torque is within the full-load curve
+    p_mech_W: np.ndarray          # engine mechanical power (torque times speed)
+    torque_margin_Nm: np.ndarray  # full-load torque minus torque
 
 
 def steady_points(engine, generator, p_dc_W) -> ChargingPoints:
-    """Steady operating points of the generator set at the DC powers ``p_dc_W`` (array)."""
-    rect_ac = on(gen_eq.rectifier_ac_power_W, xp_numpy)
-    speed = on(ctl_eq.optimal_speed_radps, xp_numpy)
-    torque_for = on(gen_eq.torque_for_power_Nm, xp_numpy)
-    fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
-    maxtrq = on(eng_eq.max_torque_Nm, xp_numpy)
+    """Steady operating points of the generator set at the DC powers ``p_dc_W`` (array): ``steady_genset``
+    with the numpy backend."""
     p_dc = np.asarray(p_dc_W, dtype=float)
-    p_ac = rect_ac(p_dc, generator)
-    w = np.clip(speed(p_ac, engine), engine.idle_speed_radps, engine.max_speed_radps)
-    m = torque_for(w, p_ac, generator)
-    return ChargingPoints(p_dc, fuel(w, m, 1.0, engine), w, m, m <= maxtrq(w, engine) + 1e-9)
+    fuel, w, m, p_mech, margin = on(steady_genset, xp_numpy)(p_dc, engine, generator)
+    return ChargingPoints(p_dc, fuel, w, m, margin >= -1e-9, p_mech, margin)
 
 
 def charging_points(engine, generator, n: int = 400) -> ChargingPoints:
