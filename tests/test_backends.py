@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim import xp_casadi, xp_numpy
-from sim.components import aux, battery, engine, engine_control, generator, motor, vehicle
+from sim.components import aux, battery, engine, engine_control, generator, genset, motor, vehicle
 from sim.backend import _REGISTRY, on
 
 RNG = np.random.default_rng(7)
@@ -28,6 +28,7 @@ def cases_for(v):
         (vehicle.effective_mass_kg, lambda: (74e3, 1.2, U(0, 2e6), 1.08)),
         (vehicle.acceleration_mps2, lambda: (U(-2e5, 2e5), U(0, 5e4), U(8e4, 2e6))),
         (vehicle.step_kinematics, lambda: (U(0, 25), U(-1, 1), 0.1)),
+        (motor.three_phase_power_W, lambda: (U(300, 900), U(100, 1000), U(0.7, 1.0))),
         (motor.terminal_voltage_V, lambda: (w_m(), U(600, 900), m)),
         (motor.flux_ratio, lambda: (w_m(), U(600, 900), m)),
         (motor.noload_loss_W, lambda: (w_m(), U(600, 900), m)),
@@ -55,6 +56,9 @@ def cases_for(v):
         (engine.engine_step, lambda: (w_e(), 1.0, w_e(), U(0, 2500), 0.1, e)),
         (engine_control.ramp_W, lambda: (U(0, 4e5), U(0, 4e5), 0.1, e)),
         (engine_control.optimal_speed_radps, lambda: (U(0, 4e5), e)),
+        (engine_control.operating_speed_radps, lambda: (U(-1e4, 4.5e5), e)),
+        (genset.genset_at_speed, lambda: (w_e(), U(0, 3.5e5), e, g)),
+        (genset.steady_genset, lambda: (U(0, 3.9e5), e, g)),
         (battery.open_circuit_V, lambda: (U(0, 1), b)),
         (battery.resistance_ohm, lambda: (b,)),
         (battery.current_A, lambda: (U(-1e6, 1e6), U(0.1, 1), b)),
@@ -62,6 +66,7 @@ def cases_for(v):
         (battery.power_limits_W, lambda: (U(0.1, 1), 0.1, b)),
         (battery.soc_after, lambda: (U(0.1, 1), U(-1400, 1400), 0.1, b)),
         (aux.aux_power_W, lambda: (1.0, 1.0, U(0, 4e5), 4.03e5, U(-1e6, 1e6), 1.46e6, 1.0, a)),
+        (aux.engine_aux_W, lambda: (float(RNG.integers(0, 2)), U(-1e4, 4.5e5), e, m, a)),
         (aux.reservoir_pressure_bar, lambda: (U(8, 10), 1.0, 10.0, U(0, 1e6), 0.1, a)),
         (aux.compressor_state, lambda: (U(8, 10.5), 1.0, a)),
     ]
@@ -78,7 +83,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 44
+N_CASES = 49
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

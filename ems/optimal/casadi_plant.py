@@ -5,11 +5,12 @@ nothing is re-written by hand. What the optimisers need over an interval of leng
 
 ``genset(p_dc)``
     The generator set in steady state at a DC power request, as the simulator's engine controller runs it
-    (``sim.plant`` step 5): rectifier (``rectifier_ac_power_W``), operating-line speed
-    (``optimal_speed_radps``, Fig. 12) clipped to the speed range, generator torque for that output
-    (eqs. 29-31 inverted, ``torque_for_power_Nm``), engine fuel rate at that speed and torque
-    (``fuel_rate_kgps``, the map of Fig. 10 with the Willans no-load line), engine mechanical power.
-    Outputs ``(fuel [kg/s], omega [rad/s], torque [N m], p_mech [W], torque margin to eq. 2 [N m])``.
+    (``sim.plant`` step 5), i.e. ``sim.components.genset.steady_genset``: rectifier
+    (``rectifier_ac_power_W``), operating-line speed (``optimal_speed_radps``, Fig. 12) clipped to the speed
+    range, generator torque for that output (eqs. 29-31 inverted, ``torque_for_power_Nm``), engine fuel rate
+    at that speed and torque (``fuel_rate_kgps``, the map of Fig. 10 with the Willans no-load line), engine
+    mechanical power. Outputs ``(fuel [kg/s], omega [rad/s], torque [N m], p_mech [W], torque margin to
+    eq. 2 [N m])``.
 
 ``battery(soc, p_batt)``
     One interval of the pack at a constant terminal power: current (eqs. 11-12 closed form), SOC after
@@ -18,7 +19,7 @@ nothing is re-written by hand. What the optimisers need over an interval of leng
 
 ``engine_aux(on, p_mech)``
     The part of the aux demand that depends on the engine (its cooling, ``aux_power_W`` with and without
-    the engine), which is the only aux term the split changes.
+    the engine: ``sim.components.aux.engine_aux_W``), which is the only aux term the split changes.
 
 ``fuel_convex(p_dc)``
     For gradient-based solvers: the lower convex envelope of the generator set's steady fuel curve
@@ -53,9 +54,7 @@ import numpy as np
 
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
-from sim.components import engine as eng_eq
-from sim.components import engine_control as ctl_eq
-from sim.components import generator as gen_eq
+from sim.components import genset as genset_eq
 from sim import xp_casadi
 from sim.backend import on
 
@@ -130,19 +129,9 @@ def battery_rollout(vehicle, n: int) -> ca.Function:
 
 def plant_functions(vehicle, dt_s: float) -> PlantFunctions:
     """The CasADi functions of ``vehicle``'s source side for intervals of ``dt_s``."""
-    from sim.components.genset import max_dc_power_W
     eng, gen, bat, aux, mot = vehicle.engine, vehicle.generator, vehicle.battery, vehicle.aux, vehicle.motor
-    rect_ac = on(gen_eq.rectifier_ac_power_W, xp_casadi)
-    speed = on(ctl_eq.optimal_speed_radps, xp_casadi)
-    torque_for = on(gen_eq.torque_for_power_Nm, xp_casadi)
-    fuel = on(eng_eq.fuel_rate_kgps, xp_casadi)
-    maxtrq = on(eng_eq.max_torque_Nm, xp_casadi)
-
     p = ca.SX.sym("p_dc_W")
-    p_ac = rect_ac(p, gen)
-    w = xp_casadi.clip(speed(p_ac, eng), eng.idle_speed_radps, eng.max_speed_radps)
-    m = torque_for(w, p_ac, gen)
-    genset = ca.Function("genset", [p], [fuel(w, m, 1.0, eng), w, m, m * w, maxtrq(w, eng) - m],
+    genset = ca.Function("genset", [p], list(on(genset_eq.steady_genset, xp_casadi)(p, eng, gen)),
                          ["p_dc_W"], ["fuel_kgps", "omega_radps", "torque_Nm", "p_mech_W", "torque_margin_Nm"])
 
     current = on(bat_eq.current_A, xp_casadi)
@@ -156,14 +145,11 @@ def plant_functions(vehicle, dt_s: float) -> PlantFunctions:
     battery = ca.Function("battery", [soc, pb], [soc_after(soc, i, dt_s, bat), i, resistance(bat) * i * i, p_dis, p_ch],
                           ["soc", "p_batt_W"], ["soc_next", "current_A", "loss_W", "p_dis_max_W", "p_ch_max_W"])
 
-    aux_w = on(aux_eq.aux_power_W, xp_casadi)
     u = ca.SX.sym("on")
     pm = ca.SX.sym("p_mech_W")
-    trac_rated = mot.count * mot.rated_power_W
-    eng_part = aux_w(1.0, u, pm, eng.rated_power_W, 0.0, trac_rated, 0.0, aux) \
-        - aux_w(1.0, 0.0, 0.0, eng.rated_power_W, 0.0, trac_rated, 0.0, aux)
-    engine_aux = ca.Function("engine_aux", [u, pm], [eng_part], ["on", "p_mech_W"], ["p_aux_engine_W"])
-    p_max = max_dc_power_W(eng, gen)
+    engine_aux = ca.Function("engine_aux", [u, pm], [on(aux_eq.engine_aux_W, xp_casadi)(u, pm, eng, mot, aux)],
+                             ["on", "p_mech_W"], ["p_aux_engine_W"])
+    p_max = genset_eq.max_dc_power_W(eng, gen)
     grid = np.linspace(0.0, p_max, 2001)
     fuel_g, _, _, pm_g, _ = (np.asarray(v).ravel() for v in genset.map(len(grid))(grid))
     fuel_convex, p_convex = _envelope(grid, fuel_g)

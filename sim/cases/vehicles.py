@@ -319,25 +319,26 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
 
 def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed=300):
     """Fig. 12: for each generator electric output, the engine speed of least fuel flow [rad/s], found on
-    the fuel map through the generator's inverted map; made non-decreasing in power so that a ramped
-    power demand gives a monotone speed demand. Evaluated with the numpy backend of the same equations."""
+    the fuel map through the generator's inverted map (the generator set at each speed of a grid,
+    ``sim.components.genset.genset_at_speed``); made non-decreasing in power so that a ramped power demand
+    gives a monotone speed demand. Evaluated with the numpy backend of the same equations."""
     from sim.components import engine as eng_eq
     from sim.components import generator as gen_eq
-    fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
+    from sim.components import genset as genset_eq
+    at_speed = on(genset_eq.genset_at_speed, xp_numpy)
     maxtrq = on(eng_eq.max_torque_Nm, xp_numpy)
-    torque_for = on(gen_eq.torque_for_power_Nm, xp_numpy)
     gen_power = on(gen_eq.electric_power_W, xp_numpy)
     w = np.linspace(eng.idle_speed_radps, eng.max_speed_radps, n_speed)
     p_max = float(np.max(gen_power(w, maxtrq(w, eng), gen)))
     powers = np.linspace(0.0, p_max, n_power)
     speeds = np.empty(n_power)
     for k, p_el in enumerate(powers):
-        m = torque_for(w, np.full_like(w, p_el), gen)
-        feasible = (m <= maxtrq(w, eng) + 1e-9) & np.isclose(gen_power(w, m, gen), p_el, rtol=1e-9, atol=1e-3)
+        fuel, m, m_max = at_speed(w, np.full_like(w, p_el), eng, gen)
+        feasible = (m <= m_max + 1e-9) & np.isclose(gen_power(w, m, gen), p_el, rtol=1e-9, atol=1e-3)
         if not np.any(feasible):
             speeds[k] = eng.max_speed_radps
             continue
-        rate = np.where(feasible, fuel(w, m, 1.0, eng), np.inf)
+        rate = np.where(feasible, fuel, np.inf)
         speeds[k] = w[int(np.argmin(rate))]
     return powers, np.maximum.accumulate(speeds)
 
@@ -403,12 +404,19 @@ def machine_losses(p_el_nominal_W, p_mech_nominal_W, joule_share):
     return joule_share * total, (1.0 - joule_share) * total
 
 
+def three_phase_power_W(voltage_V, current_A, power_factor) -> float:
+    """Rated electric power of a three-phase machine [W] from its plate (numpy backend of
+    ``sim.components.motor.three_phase_power_W``: eq. 20 for the motor, eq. 28 for the generator)."""
+    from sim.components import motor as mot_eq
+    return float(on(mot_eq.three_phase_power_W, xp_numpy)(voltage_V, current_A, power_factor))
+
+
 def _check_vehicle(path, v):
     """The checks between the fields of a vehicle file (each field's own range is in ``VEHICLE``)."""
     lo = v["locomotive"]
     _at_most(path, "locomotive.adhesion_mass_t", lo["adhesion_mass_t"], "locomotive.mass_t", lo["mass_t"])
     t = v["traction_motor"]
-    m_pel = math.sqrt(3.0) * t["rated_voltage_V"] * t["rated_current_A"] * t["power_factor"]  # eq. 20
+    m_pel = three_phase_power_W(t["rated_voltage_V"], t["rated_current_A"], t["power_factor"])  # eq. 20
     if m_pel <= t["rated_power_kW"] * 1e3:
         raise CaseError(path, "traction_motor.rated_current_A",
                         f"gives an electric input {m_pel / 1e3:.1f} kW not above the rated output "
@@ -457,7 +465,7 @@ def load_vehicle(path) -> Vehicle:
 
     g = v["generator"]
     g_w = g["rated_speed_rpm"] * RPM
-    p_el_n = math.sqrt(3.0) * g["rated_voltage_V"] * g["rated_current_A"] * g["power_factor"]  # eq. 28
+    p_el_n = three_phase_power_W(g["rated_voltage_V"], g["rated_current_A"], g["power_factor"])  # eq. 28
     p_mech_n = p_el_n / g["rated_efficiency"]
     g_j, g_0 = machine_losses(p_el_n, p_mech_n, g["joule_share"])                               # eqs. 26-27
     gen = GeneratorParams(noload_loss_W=g_0, joule_loss_W=g_j, rated_torque_Nm=p_mech_n / g_w, rated_speed_radps=g_w,
@@ -472,7 +480,7 @@ def load_vehicle(path) -> Vehicle:
     t = v["traction_motor"]
     m_P = t["rated_power_kW"] * 1e3
     m_U = t["rated_voltage_V"]
-    m_pel = math.sqrt(3.0) * m_U * t["rated_current_A"] * t["power_factor"]  # eq. 20 (second)
+    m_pel = three_phase_power_W(m_U, t["rated_current_A"], t["power_factor"])  # eq. 20 (second)
     m_j, m_0 = machine_losses(m_pel, m_P, t["joule_share"])                   # eqs. 21-22
     mot = MotorParams(
         count=t["count"], rated_power_W=m_P, rated_speed_radps=t["rated_speed_rpm"] * RPM, rated_voltage_V=m_U,
