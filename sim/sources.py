@@ -67,10 +67,9 @@ def genset_step(engine_on0, omega_before, p_ramp_prev, on, p_gen_req, eng, gen, 
     on_f = 1.0 if on else 0.0
     p_ramp = ctl_eq.ramp_W(p_ramp_prev, p_gen_req, dt, eng) if on else 0.0
     p_ac_target = gen_eq.rectifier_ac_power_W(p_ramp, gen)
-    w_req = ctl_eq.optimal_speed_radps(p_ac_target, eng)
-    w_next = min(max(w_req, eng.idle_speed_radps), eng.max_speed_radps)
+    w_next = ctl_eq.operating_speed_radps(p_ac_target, eng)
     m_req = gen_eq.torque_for_power_Nm(0.5 * (omega0 + w_next), p_ac_target, gen) if on else 0.0
-    omega1, t_eng, m_dyn, m_load, w_mean = eng_eq.engine_step(omega0, on_f, w_req, m_req, dt, eng)
+    omega1, t_eng, m_dyn, m_load, w_mean = eng_eq.engine_step(omega0, on_f, w_next, m_req, dt, eng)
     if on and gen_eq.electric_power_W(w_mean, m_load, gen) < 0.0:
         # the limited load torque (eq. 8) would leave the generator motoring off the bus; it is not asked
         # to: its torque is its no-load drag at the step's mean speed, which slows the engine instead
