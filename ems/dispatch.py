@@ -3,7 +3,6 @@
 Numba caches a kernel on disk only when the functions it calls are fixed at compile time, so the
 simulator calls this one function, and every compiled strategy adds a branch here.
 """
-import numba
 
 from ems.base import (
     KIND_BATTERY_PREFERRED,
@@ -35,9 +34,10 @@ from ems.rules.strategies import (
     conventional_decide,
     diesel_preferred_decide,
 )
+from sim.numba_cache import cached_njit
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def setpoint_decide(p, cs, obs):
     """A set-point controller's decision (``ems.base``, ``SP_*``), written by its Python side between
     segments; ``p`` are the battery-preferred rule's parameters when the controller has a fallback or an
@@ -57,7 +57,7 @@ def setpoint_decide(p, cs, obs):
     return on, req, NO_CAP_W, trac_cap, fin
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def decide(kind, p, cs, obs):
     """(engine_on, generator DC power request [W], battery charge cap [W], traction DC power cap [W],
     run finished) for controller ``kind``. A plan follower caps traction at its reference run's, a set-point

@@ -12,17 +12,17 @@ For a speed trace the control asks for the trace's speed at the end of the step.
 
 Modes: 0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising.
 """
-import numba
 import numpy as np
 
 from sim.cases.duties import KIND_TRACE
+from sim.numba_cache import cached_njit
 
 STANDING, ACCEL, COAST, BRAKE, CRUISE = 0, 1, 2, 3, 4
 TRACE_WAGON_KG = 40000.0  # estimate: mean mass of a hauled wagon, to count vehicles of a traced train
 STALL_S = 600.0  # a train standing this long where the control wants it to move is stalled (10 min: longer
                  # than any start of a heavy train, shorter than a shift's patience)
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @jit

@@ -26,8 +26,6 @@ the previous step.
 """
 import math
 
-import numba
-
 from ems.base import (OBS_DT, OBS_DUTY_DONE, OBS_ENGINE_ON, OBS_MODE, OBS_MOVE, OBS_OMEGA, OBS_P_CH_MAX,
                       OBS_P_DIS_MAX, OBS_P_GEN_MAX, OBS_P_NEED, OBS_P_TRAC, OBS_SOC, OBS_T, OBS_V)
 from ems.dispatch import decide
@@ -40,9 +38,10 @@ from sim.components import motor as mot_eq
 from sim.components import vehicle as veh_eq
 from sim.channels import *  # noqa: F401,F403  (CH_* column constants)
 from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
+from sim.numba_cache import cached_njit
 from sim.state import *  # noqa: F401,F403  (index constants only)
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @jit

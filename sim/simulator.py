@@ -11,12 +11,12 @@ from __future__ import annotations
 import math
 import time
 
-import numba
 import numpy as np
 
 from ems.base import KIND_SETPOINT, N_OBS
 from sim.channels import N_CHANNELS
 from sim.driver import STALL_S, ideal_arrivals
+from sim.numba_cache import cached_njit
 from sim.plant import plant_step
 from sim.results import Result
 from sim.state import (
@@ -35,7 +35,7 @@ from sim.state import (
     TIME_LIMIT,
 )
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @jit

@@ -5,9 +5,9 @@ numpy backends provide the same names (``sim.xp_casadi``, ``sim.xp_numpy``).
 """
 import math
 
-import numba
+from sim.numba_cache import cached_njit
 
-jit = numba.njit(cache=True, fastmath=False)
+jit = cached_njit(fastmath=False)
 
 
 @jit

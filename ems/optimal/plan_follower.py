@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from ems.base import (
@@ -33,6 +32,7 @@ from ems.base import (
     OBS_SOC,
     OBS_T,
 )
+from sim.numba_cache import cached_njit
 
 FUEL_TOL = 0.01      # replay fuel within 1 % of the plan's
 SOC_TOL = 0.01       # and SOC within 1 percentage point of the plan's at every interval boundary
@@ -75,7 +75,7 @@ class PlanFollower:
         return bool(self.on[0] > 0.5) if len(self.on) else False
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def plan_decide(p, cs, obs):
     """p = [dt, n, C_Wh, P_max, tau, M, on[n], p_gen[n], soc[n+1], dep[M], arr[M], trac_max[n]];
     cs = [phase key, replay time at its start]. Returns (on, request, charge cap, traction cap, finished)."""

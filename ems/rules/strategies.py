@@ -33,7 +33,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from ems.base import (
@@ -51,8 +50,9 @@ from ems.base import (
     OBS_SOC,
 )
 from sim.driver import STANDING
+from sim.numba_cache import cached_njit
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @dataclass(frozen=True)
