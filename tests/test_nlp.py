@@ -1,13 +1,16 @@
 """The fuel-optimal split (``ems.optimal.nlp``): an analytic optimum, the envelope against the plant, every duty
 against the rules, and the replay of every plan in the simulator."""
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
-from ems.optimal.nlp import NlpError, NlpOptions, SplitProblem, start_fuel_kg
+from ems.optimal.nlp import (JIT_FUNCTIONS, NlpError, NlpOptions, SplitProblem, _compiler_available, optimize,
+                             start_fuel_kg)
 from ems.optimal.optimize import plan_and_replay
 from ems.optimal.plan_follower import FUEL_TOL, SOC_TOL
 from sim.cases.duties import load_duty
@@ -71,6 +74,36 @@ def test_start_fuel_is_the_rotor_spin_up(hybrid744):
     """Hand: J = 8.45 kg m2 (C15 0.75 + PMSG 7.7), idle 600 rpm to about 1300 rpm at the best point:
     0.5 J (136^2 - 63^2) = 61 kJ at about 40 % engine efficiency and 42.7 MJ/kg: about 3.6 g."""
     assert start_fuel_kg(hybrid744) == pytest.approx(3.6e-3, rel=0.15)
+
+
+def _small_demand():
+    """Four minutes of +-250 kW about 100 kW of traction and 15 kW of aux: three engine blocks."""
+    n, dt = 240, 1.0
+    t = np.arange(n) * dt
+    trac = 250e3 * np.sin(2 * np.pi * t / 120.0) + 100e3
+    return Demand(dt_s=dt, t_s=t, p_trac_W=trac, p_aux_base_W=np.full(n, 15e3), p_trac_max_W=np.maximum(trac, 0.0),
+                  v_mps=np.ones(n), duration_s=n * dt, reference={})
+
+
+@pytest.mark.skipif(not _compiler_available(), reason="no C compiler for the JIT")
+def test_jit_builds_outside_the_working_folder(hybrid744, tmp_path, monkeypatch):
+    """The compiled NLP's sources and libraries live in a temporary folder of their own, gone with the
+    problem, and nothing is written into the working folder, while solving or after; the plan is the one
+    the JIT gave when it compiled in the working folder (fuel values of 2931b9e)."""
+    monkeypatch.chdir(tmp_path)
+    dem = _small_demand()
+    prob = SplitProblem(hybrid744, dem, NlpOptions(jit=True))
+    jit_dir = Path(prob._jit_dir.name)
+    assert len(list(jit_dir.glob("*.so"))) == len(JIT_FUNCTIONS)     # every function IPOPT calls is compiled
+    prob.solve("relaxed", prob.initial_guess())
+    assert list(tmp_path.iterdir()) == []
+    prob.release()
+    assert not jit_dir.exists()
+    plan = optimize(hybrid744, dem, NlpOptions(jit=True))
+    assert list(tmp_path.iterdir()) == []
+    assert plan.fuel_kg == pytest.approx(1.6930995906717503, rel=1e-9)
+    assert plan.fuel_relaxed_kg == pytest.approx(1.645752514712855, rel=1e-9)
+    assert (plan.iterations, plan.starts) == (65, 3)
 
 
 def test_integer_plan_beats_both_rules_on_every_duty(plans, hybrid744):

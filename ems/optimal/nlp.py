@@ -64,7 +64,9 @@ demand above both sources) or a failure raises ``NlpError`` with the status.
 """
 from __future__ import annotations
 
+import os
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass, field
 
@@ -82,6 +84,8 @@ REG = 1e-3        # tie-breaking regularisation REG * sum(q^2), see the module d
 UNSERVED_KG_PER_J = 10.0 / 3.6e6  # penalty on traction demand not served: 10 kg of fuel per kWh, 50x its cost
 UNSERVED_TOL_J = 3.6e5           # more unserved than 0.1 kWh: the plan cannot drive the duty
 GOOD = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+# the functions IPOPT's interface builds from the problem and calls; compiled one by one when ``jit``
+JIT_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 
 
 class NlpError(RuntimeError):
@@ -203,9 +207,19 @@ class SplitProblem:
         ipopt = {"linear_solver": "mumps", "tol": opts.tol, "acceptable_tol": 1e-4, "max_iter": opts.max_iter,
                  "print_level": 0, "sb": "yes"}
         solver_opts = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-        if jit:  # generated C compiled to a shared library; casadi removes both when the solver is released
-            solver_opts.update({"jit": True, "compiler": "shell", "jit_cleanup": True, "jit_name": "ems_nlp_split",
-                                "jit_temp_suffix": True, "jit_options": {"flags": ["-O1"], "verbose": False}})
+        self._jit_dir = None
+        if jit:
+            # Generated C compiled to shared libraries, all in a temporary folder of this problem's own. Not the
+            # solver's own "jit" option: casadi writes that one's source into the working folder, whatever
+            # "directory" says. Each function IPOPT calls is compiled on its own (casadi's per-function jit,
+            # through the factory's "final_options"), which honours the folder. casadi cleans nothing up
+            # (it would warn if the folder went first); the folder goes with ``release`` or with this object.
+            self._jit_dir = tempfile.TemporaryDirectory(prefix="ems-nlp-jit-", ignore_cleanup_errors=True)
+            compiled = {"jit": True, "compiler": "shell", "jit_cleanup": False, "jit_name": "ems_nlp_split",
+                        "jit_temp_suffix": True,
+                        "jit_options": {"flags": ["-O1"], "verbose": False, "cleanup": False,
+                                        "directory": self._jit_dir.name + os.sep}}
+            solver_opts["specific_options"] = {name: {"final_options": compiled} for name in JIT_FUNCTIONS}
         self.solver = ca.nlpsol("split", "ipopt", {"x": x, "p": par, "f": obj, "g": g}, solver_opts)
         inf, one, zero = np.inf, np.ones(n), np.zeros(n)
         up, down = eng.ramp_up_Wps * dt / P_SCALE_W, eng.ramp_down_Wps * dt / P_SCALE_W
@@ -226,8 +240,11 @@ class SplitProblem:
         self.build_s = time.perf_counter() - t0
 
     def release(self):
-        """Free the solver (and with it the compiled library and its generated source in the working folder)."""
+        """Free the solver and remove its compiled libraries and their generated sources."""
         self.solver = None
+        if self._jit_dir is not None:
+            self._jit_dir.cleanup()
+            self._jit_dir = None
 
     def must_on(self, soc):
         """Intervals the battery alone cannot serve at the SOC ``soc`` (N + 1 points), and the ramp before
