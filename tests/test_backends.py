@@ -107,3 +107,24 @@ def test_casadi_traces_symbolically(hybrid744):
     fd = (float(fun(1.0e5 + h)[0]) - float(fun(1.0e5 - h)[0])) / (2 * h)
     assert abs(dp - fd) <= 1e-5 * abs(fd)
     assert p0 > 1.0e5 * 5.0  # DC power exceeds wheel power: the chain has losses
+
+
+def test_casadi_tables_are_kept_by_value_and_bounded(hybrid744):
+    """The CasADi backend's interpolant cache: two vehicles whose fuel maps differ only in their values
+    (same shapes, and a freed map's id free for the next) each get their own table; equal tables share one;
+    however many tables go through it, the cache holds at most ``TABLE_CACHE_SIZE``."""
+    fuel = on(engine.fuel_rate_kgps, xp_casadi)
+    w, trq = 150.0, 1200.0
+    base = float(fuel(w, trq, 1.0, hybrid744.engine))
+    for scale in (1.1, 1.2, 1.3):                         # each map freed before the next is made
+        eng = hybrid744.engine._replace(fuel_rate_kgps=hybrid744.engine.fuel_rate_kgps * scale)
+        assert float(fuel(w, trq, 1.0, eng)) == pytest.approx(base * scale, rel=1e-12)
+        del eng
+    n = len(xp_casadi._TABLES)
+    copy = hybrid744.engine._replace(fuel_rate_kgps=hybrid744.engine.fuel_rate_kgps.copy())
+    assert float(fuel(w, trq, 1.0, copy)) == base and len(xp_casadi._TABLES) == n   # equal values: same entry
+    xs = np.linspace(0.0, 1.0, 5)
+    for k in range(xp_casadi.TABLE_CACHE_SIZE + 20):
+        assert float(xp_casadi.interp1(0.5, xs, xs * k)) == pytest.approx(0.5 * k)
+        assert len(xp_casadi._TABLES) <= xp_casadi.TABLE_CACHE_SIZE
+    assert float(fuel(w, trq, 1.0, hybrid744.engine)) == base   # evicted and rebuilt: the same table
