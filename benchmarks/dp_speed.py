@@ -13,8 +13,8 @@ sys.path.insert(0, str(ROOT))
 from ems.optimal.bound import lower_bound  # noqa: E402
 from ems.optimal.demand import reference_demand  # noqa: E402
 from ems.optimal.dp import solve  # noqa: E402
-from sim.cases.vehicles import load_vehicle  # noqa: E402
 from sim.cases.duties import load_duty  # noqa: E402
+from sim.cases.vehicles import load_vehicle  # noqa: E402
 
 
 def main():

@@ -22,9 +22,9 @@ sys.path.insert(0, str(ROOT))
 
 def main():
     from ems.registry import make_controller
+    from sim.cases.duties import load_duty
     from sim.cases.vehicles import load_vehicle
     from sim.channels import N_CHANNELS
-    from sim.cases.duties import load_duty
     from sim.simulator import simulate
 
     ap = argparse.ArgumentParser()

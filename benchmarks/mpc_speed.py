@@ -24,13 +24,13 @@ RULES = ("diesel-preferred", "battery-preferred")
 
 def duty_study(duty_path: str) -> dict:
     """NLP, MPC and both rules on one duty, nominal and with every perturbation."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
     from ems.mpc.controller import mpc_for, mpc_report
+    from ems.optimal.dp import fuel_at_start_soc_kg
     from ems.optimal.optimize import plan_and_replay
     from ems.registry import make_controller
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.cases.perturbations import PERTURBATIONS
+    from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
 
     vehicle = load_vehicle(VEHICLE)
@@ -54,8 +54,8 @@ def duty_study(duty_path: str) -> dict:
 def timing(duty_path: str, repeats: int):
     from ems.mpc.controller import mpc_for
     from ems.optimal.optimize import plan_and_replay
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
     vehicle = load_vehicle(VEHICLE)
     duty = load_duty(duty_path)

@@ -16,8 +16,8 @@ sys.path.insert(0, str(ROOT))
 
 from ems.optimal.demand import reference_demand  # noqa: E402
 from ems.optimal.nlp import NlpOptions, optimize  # noqa: E402
-from sim.cases.vehicles import load_vehicle  # noqa: E402
 from sim.cases.duties import load_duty  # noqa: E402
+from sim.cases.vehicles import load_vehicle  # noqa: E402
 
 
 def main():

@@ -174,9 +174,9 @@ def _options(pairs):
 
 def cmd_simulate(args):
     from ems.registry import make_controller
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
     from sim.cases.perturbations import PERTURBATIONS
+    from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -284,11 +284,15 @@ def cmd_optimize(args):
     if args.method != "nlp":
         return _cmd_dp_or_bound(args)
     from ems.optimal.nlp import NlpOptions
-    from ems.optimal.optimize import compare_with_rules, plot_plan_vs_rule, write_plan_csv
-    from ems.studies.reproduce import dumps
+    from ems.optimal.optimize import (
+        compare_with_rules,
+        plot_plan_vs_rule,
+        write_plan_csv,
+    )
     from ems.registry import make_controller
-    from sim.cases.vehicles import load_vehicle
+    from ems.studies.reproduce import dumps
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -331,8 +335,8 @@ def _cmd_dp_or_bound(args):
     from ems.optimal.dp import DpError, DpOptions, solve
     from ems.optimal.plan_follower import PlanFollower, replay_report
     from ems.studies.reproduce import dumps
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
 
     vehicle = load_vehicle(args.vehicle)
@@ -395,8 +399,8 @@ def cmd_compare(args):
     from ems.studies.compare import ON_BASELINE, Setup, compare, parse_strategies
     from ems.studies.compare_report import results_object, write_outputs
     from ems.studies.reproduce import dumps
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     try:
         strategies = parse_strategies(args.strategies)
     except ValueError as exc:

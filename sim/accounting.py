@@ -8,14 +8,13 @@ aux + resistor + mechanical brakes + running resistance + potential and kinetic 
 import math
 from typing import NamedTuple
 
-import numba
-
 from sim.channels import *  # noqa: F401,F403  (CH_* column constants, CHANNEL_BLOCK)
 from sim.components import motor as mot_eq
+from sim.numba_cache import cached_njit
 from sim.state import *  # noqa: F401,F403  (index and status constants only)
 
-jit = numba.njit(cache=True)
-stage = numba.njit(cache=True, inline="always")  # a stage of the step: inlined into it
+jit = cached_njit()
+stage = cached_njit(inline="always")  # a stage of the step: inlined into it
 
 
 class Motion(NamedTuple):

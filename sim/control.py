@@ -28,8 +28,9 @@ from __future__ import annotations
 
 from typing import Callable, NamedTuple, Protocol
 
-import numba
 import numpy as np
+
+from sim.numba_cache import cached_njit
 
 NO_CAP_W = 1e30  # a charge or traction cap that leaves the plant's own limits alone [W]
 
@@ -92,7 +93,7 @@ SP_ON, SP_REQUEST, SP_FINISHED = range(3)  # the state of ``setpoint_decide``
 N_SETPOINT = 3
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def setpoint_decide(params, state, obs):
     """The set-points a Python controller wrote: engine on (1/0), generator DC power request [W],
     finished (1/0); no charge or traction cap."""

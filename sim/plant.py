@@ -36,9 +36,14 @@ the previous step.
 import math
 from typing import NamedTuple
 
-import numba
-
-from sim.accounting import Bus, Motion, Request, account_energy, first_non_finite, log_row
+from sim.accounting import (
+    Bus,
+    Motion,
+    Request,
+    account_energy,
+    first_non_finite,
+    log_row,
+)
 from sim.cases.duties import KIND_DISTANCE
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
@@ -46,12 +51,19 @@ from sim.components import motor as mot_eq
 from sim.components import vehicle as veh_eq
 from sim.control import Observation
 from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
+from sim.numba_cache import cached_njit
 from sim.sources import BatteryStep, aux_demand, battery_step, bus_balance, genset_step
 from sim.state import *  # noqa: F401,F403  (index and status constants only)
-from sim.traction import Train, duty_phase, forces, traction_request_W, traction_within_bus
+from sim.traction import (
+    Train,
+    duty_phase,
+    forces,
+    traction_request_W,
+    traction_within_bus,
+)
 
-jit = numba.njit(cache=True)
-stage = numba.njit(cache=True, inline="always")  # a stage of the step, inlined into it
+jit = cached_njit()
+stage = cached_njit(inline="always")  # a stage of the step, inlined into it
 NO_BATTERY = BatteryStep(0.0, math.nan, math.nan, 0.0)
 
 

@@ -12,13 +12,13 @@ from __future__ import annotations
 import math
 import time
 
-import numba
 import numpy as np
 
 from sim.cases.duties import KIND_DISTANCE
 from sim.channels import N_CHANNELS
 from sim.control import has_python_side
 from sim.driver import STALL_S, ideal_arrivals
+from sim.numba_cache import cached_njit
 from sim.plant import plant_of, plant_step
 from sim.results import Result
 from sim.state import (
@@ -37,7 +37,7 @@ from sim.state import (
     TIME_LIMIT,
 )
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @jit

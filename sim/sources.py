@@ -10,15 +10,14 @@ Pure functions: they return what the step writes into its state and accounts (``
 """
 from typing import NamedTuple
 
-import numba
-
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
 from sim.components import engine as eng_eq
 from sim.components import engine_control as ctl_eq
 from sim.components import generator as gen_eq
+from sim.numba_cache import cached_njit
 
-stage = numba.njit(cache=True, inline="always")  # a stage of the step, inlined into it
+stage = cached_njit(inline="always")  # a stage of the step, inlined into it
 
 
 class GenSet(NamedTuple):

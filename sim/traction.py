@@ -15,14 +15,12 @@ function receives, which here would cost more than the physics).
 """
 from typing import NamedTuple
 
-import numba
-
 from sim.components import motor as mot_eq
 from sim.components import vehicle as veh_eq
-from sim.driver import STANDING
+from sim.numba_cache import cached_njit
 
-jit = numba.njit(cache=True)
-stage = numba.njit(cache=True, inline="always")  # a stage of the step, inlined into it
+jit = cached_njit()
+stage = cached_njit(inline="always")  # a stage of the step, inlined into it
 
 
 class Phase(NamedTuple):

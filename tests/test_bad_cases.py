@@ -27,10 +27,22 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ems.cli import main
-from sim.cases.vehicles import ENGINE, VEHICLE, load_engine, load_vehicle, read_bsfc_map
 from sim.cases.duties import DUTY, load_duty
 from sim.cases.errors import CaseError
-from sim.cases.schema import Choice, Int, Interval, Num, Numbers, Profile, Table, Tables, Text, leaves, show
+from sim.cases.schema import (
+    Choice,
+    Int,
+    Interval,
+    Num,
+    Numbers,
+    Profile,
+    Table,
+    Tables,
+    Text,
+    leaves,
+    show,
+)
+from sim.cases.vehicles import ENGINE, VEHICLE, load_engine, load_vehicle, read_bsfc_map
 from tests.conftest import CASES, ROOT
 
 BAD = ROOT / "tests" / "bad_cases"

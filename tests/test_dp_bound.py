@@ -31,9 +31,9 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
     linear interpolation is exact, and its optimum equals the cheapest of all 4^6 control sequences that end
     within one step of the start (to float rounding)."""
     from ems.optimal import dp as dp_mod
-    from sim.components import battery as bat_eq
     from sim import xp_numpy
     from sim.backend import on
+    from sim.components import battery as bat_eq
     step_j = 100e3 * 60.0
     bat = hybrid744.battery._replace(cell_resistance_ohm=1e-15, ocv_cell_V=np.full(9, 2.3),
                                      capacity_Wh=step_j / 0.009 / 3600.0, soc_initial=0.1 + 0.009 * 94)

@@ -8,10 +8,10 @@ import pytest
 from ems.registry import make_controller
 from ems.rules.conventional import Conventional
 from ems.rules.hybrid import BatteryPreferred
-from sim.channels import INDEX
 from sim.cases.duties import load_duty
+from sim.channels import INDEX
 from sim.simulator import simulate
-from sim.state import STALLED, S_STATUS
+from sim.state import S_STATUS, STALLED
 from tests.conftest import CASES, one_string, write_duty
 
 

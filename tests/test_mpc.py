@@ -132,7 +132,15 @@ def test_setpoint_generator_never_feeds_the_resistor():
     charge room the request is 0 (not the negative bound), with 0.6 MW of room in a braking of 0.5 MW it
     is 0.1 MW, while motoring it is untouched; the traction cap passes through; without the flag the request stands. (Exact: min and max
     of given numbers.)"""
-    from ems.mpc.setpoints import N_SP, SP_ON, SP_REQUEST, SP_TRAC_CAP, SP_TRIM, MpcParams, mpc_decide
+    from ems.mpc.setpoints import (
+        N_SP,
+        SP_ON,
+        SP_REQUEST,
+        SP_TRAC_CAP,
+        SP_TRIM,
+        MpcParams,
+        mpc_decide,
+    )
     from ems.rules.hybrid import BatteryPreferredParams
     from sim.control import NO_CAP_W, Observation
     p = MpcParams(BatteryPreferredParams(100e3, 400e3, 200e3, 0.95, 0.95, 0.0, 0.5))
@@ -214,8 +222,8 @@ def test_fuel_segments_bound_the_generator_set(hybrid744):
     curve elsewhere (the convex envelope), and the quadratic above the knee stays within 2 % of the curve up to
     97 % of the maximum power (least squares of a smooth convex curve over 75 kW); in the steep last few kW
     (where the full-load curve bends, see ems.optimal.casadi_plant) it underestimates by up to 8 %."""
-    from sim.components.genset import steady_points
     from ems.mpc.qp import QpModel
+    from sim.components.genset import steady_points
     m = QpModel.for_vehicle(hybrid744)
     f = m.free
     p = np.linspace(5e3, m.p_max_W, 200)
@@ -233,8 +241,8 @@ def test_fuel_segments_bound_the_generator_set(hybrid744):
 def test_preview_clock_follows_the_train_not_the_wall_clock(hybrid744):
     """Standing longer than planned holds the reference clock one control step before the departure; moving,
     the reference time is where the reference train was at that distance; an unplanned stop holds it."""
-    from ems.optimal.demand import reference_demand
     from ems.mpc.preview import PreviewClock
+    from ems.optimal.demand import reference_demand
     d = reference_demand(hybrid744, load_duty(CASES / "duties" / "duty5.toml"))
     clock = PreviewClock(d, hold_s=1.0)
     assert clock.reference_time(0.0, 0.0, True) == 0.0  # the clock counts the standing from its first call
@@ -254,9 +262,9 @@ def test_overdue_wait_defers_the_departure_in_the_preview(hybrid744):
     departure and expects as much standing again as the wait has overrun; the preview is standing for that
     long (no traction, the stop's aux demand), then the reference from the held time, and the horizon's
     end maps to the reference time after the wait. An unplanned stop is overdue from its first moment."""
-    from ems.optimal.demand import reference_demand
-    from ems.mpc.qp import horizon_edges
     from ems.mpc.preview import DemandPreview, PreviewClock, expected_wait_s
+    from ems.mpc.qp import horizon_edges
+    from ems.optimal.demand import reference_demand
     d = reference_demand(hybrid744, load_duty(CASES / "duties" / "duty5.toml"))
     clock, preview = PreviewClock(d, hold_s=1.0), DemandPreview(d)
     held = d.departures_s[0] - 1.0

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from sim.channels import CHANNELS
 from ems.studies.plots import decimate, plot_run, stops, write_figures
+from sim.channels import CHANNELS
 
 DT = 1.0
 

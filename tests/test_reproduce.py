@@ -5,8 +5,8 @@ import pytest
 
 from ems.cli import main
 from ems.registry import make_controller
-from sim.cases.vehicles import load_vehicle
 from sim.cases.duties import load_duty
+from sim.cases.vehicles import load_vehicle
 from sim.simulator import simulate
 from tests.conftest import CASES
 

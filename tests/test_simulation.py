@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 
 from ems.rules.conventional import Conventional
-from sim.control import N_SETPOINT, SP_FINISHED, SP_ON, SP_REQUEST, NoParameters, setpoint_decide
 from sim.cases.duties import load_duty
+from sim.control import (
+    N_SETPOINT,
+    SP_FINISHED,
+    SP_ON,
+    SP_REQUEST,
+    NoParameters,
+    setpoint_decide,
+)
 from sim.simulator import simulate
 from tests.conftest import CASES, DUTIES, write_duty
 

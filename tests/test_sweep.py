@@ -11,9 +11,16 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
 from conftest import CASES, ROOT
-from ems.studies.scenario import MASS_LIMIT_T, SweepError, label, make_scenario, parse_set, write_toml
+
+from ems.studies.scenario import (
+    MASS_LIMIT_T,
+    SweepError,
+    label,
+    make_scenario,
+    parse_set,
+    write_toml,
+)
 from ems.studies.sweep import JOURNAL, KEY, read_journal, run_scenario_task, sweep
 
 VEHICLE = str(CASES / "vehicles" / "hybrid744.toml")

@@ -98,10 +98,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
 from ems.mpc.preview import DemandPreview, PreviewClock
-from ems.mpc.setpoints import (SP_FALLBACK, SP_FINISHED, SP_ON, SP_REQUEST, SP_SOC_CAP, SP_TRAC_CAP, MpcParams,
-                                initial_setpoints, mpc_decide)
+from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
+from ems.mpc.setpoints import (
+    SP_FALLBACK,
+    SP_FINISHED,
+    SP_ON,
+    SP_REQUEST,
+    SP_SOC_CAP,
+    SP_TRAC_CAP,
+    MpcParams,
+    initial_setpoints,
+    mpc_decide,
+)
 from ems.rules.hybrid import BatteryPreferred
 from sim.control import NO_CAP_W
 from sim.driver import STANDING

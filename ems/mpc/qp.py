@@ -64,8 +64,8 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
-from sim.components.genset import best_charging_power_W
 from ems.optimal.casadi_plant import battery_rollout, plant_functions
+from sim.components.genset import best_charging_power_W
 
 P_S = 1e5            # power unit [W]
 E_S = 1e6            # energy unit [J]

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from ems.rules.charging import bus_takes_W, charge_cap_W, charging_request_W
 from ems.rules.hybrid import BatteryPreferredParams, battery_preferred_decide
 from sim.control import NO_CAP_W, Decision
+from sim.numba_cache import cached_njit
 
 SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_TRIM, SP_RULE_STATE = range(8)
 N_SP = SP_RULE_STATE + 2  # the battery-preferred rule's state has two entries
@@ -37,7 +37,7 @@ def initial_setpoints() -> np.ndarray:
     return cs
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def mpc_decide(p, cs, obs):
     """Apply the set-points ``cs`` (see the module docstring) to the observation ``obs``."""
     on, req, fin = cs[SP_ON] != 0.0, cs[SP_REQUEST], cs[SP_FINISHED] != 0.0

@@ -52,9 +52,9 @@ from scipy.optimize import linprog
 
 from ems.optimal.casadi_plant import lower_convex_hull
 from ems.optimal.demand import Demand
-from sim.components import battery as bat_eq
 from sim import xp_numpy
 from sim.backend import on
+from sim.components import battery as bat_eq
 
 HIGHS_STATUS = {1: "iteration_limit", 2: "infeasible", 3: "unbounded", 4: "numerical_difficulties"}
 

@@ -52,11 +52,11 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
+from sim import xp_casadi
+from sim.backend import on
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
 from sim.components import genset as genset_eq
-from sim import xp_casadi
-from sim.backend import on
 
 SMOOTH_W = 1e3         # width of the softplus corners of the convex envelope [W]
 ENVELOPE_STEP_W = 20e3  # spacing of the envelope's vertices [W]

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.components import aux as aux_eq
 from sim import xp_numpy
 from sim.backend import on
+from sim.components import aux as aux_eq
 
 
 @dataclass(frozen=True)

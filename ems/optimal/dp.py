@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ems.optimal.demand import Demand, engine_aux_W
-from sim.components import battery as bat_eq
 from sim import xp_numpy
 from sim.backend import on
+from sim.components import battery as bat_eq
 
 INFEASIBLE_KG = 1e9
 
@@ -86,7 +86,11 @@ def _controls(vehicle, levels, levels_W=None):
     """DC power, fuel rate and engine-cooling aux of each control: index 0 is 'off', then the on-levels
     (``levels_W``, or ``levels`` powers from idle to the maximum and the best point, so that the grid does
     not miss the most efficient power)."""
-    from sim.components.genset import best_charging_power_W, max_dc_power_W, steady_points
+    from sim.components.genset import (
+        best_charging_power_W,
+        max_dc_power_W,
+        steady_points,
+    )
     eng, gen = vehicle.engine, vehicle.generator
     if levels_W is not None:
         p = np.asarray(levels_W, dtype=float)

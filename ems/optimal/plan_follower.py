@@ -22,11 +22,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from sim.control import NO_CAP_W, Decision
 from sim.driver import STANDING
+from sim.numba_cache import cached_njit
 
 FUEL_TOL = 0.01      # replay fuel within 1 % of the plan's
 SOC_TOL = 0.01       # and SOC within 1 percentage point of the plan's at every interval boundary
@@ -49,7 +49,7 @@ class PlanParams(NamedTuple):
 PHASE_KEY, PHASE_START_T = range(2)  # the follower's state: the phase seen last, replay time it began
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def plan_decide(p, cs, obs):
     """The plan's interval at the reference clock (module docstring): on/off as planned, the planned power
     plus the SOC correction, traction capped at the reference run's."""

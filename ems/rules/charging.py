@@ -2,9 +2,9 @@
 
 Pure compiled functions of powers [W] and the stored energy; the strategies compose them.
 """
-import numba
+from sim.numba_cache import cached_njit
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 
 
 @jit

@@ -11,11 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from sim.control import NO_CAP_W, Decision
 from sim.driver import STANDING
+from sim.numba_cache import cached_njit
 
 T_QUIET, DUTY_END_SEEN = range(2)  # the rule's state: time since traction was last asked for [s], flag
 
@@ -24,7 +24,7 @@ class ConventionalParams(NamedTuple):
     idle_shutdown_s: float
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def conventional_decide(p, cs, obs):
     """Load following; the engine stops after ``p.idle_shutdown_s`` without traction demand."""
     traction_wanted = obs.mode != STANDING and not obs.duty_done

@@ -26,16 +26,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from ems.rules.charging import charge_cap_W, charging_request_W
 from sim.components.genset import best_charging_power_W, max_dc_power_W
-from sim.control import NO_CAP_W
-from sim.control import Decision
+from sim.control import NO_CAP_W, Decision
 from sim.driver import STANDING
+from sim.numba_cache import cached_njit
 
-jit = numba.njit(cache=True)
+jit = cached_njit()
 SOC_TOL = 1e-4  # a threshold counts as reached this close to it (SOC, [-])
 
 

@@ -84,8 +84,8 @@ def run_task(task: Task) -> dict:
     from ems.optimal.bound import BoundError
     from ems.optimal.dp import DpError
     from ems.optimal.nlp import NlpError
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     t0 = time.perf_counter()
     setup = task.setup
     vehicle = load_vehicle(setup.baseline if task.strategy in ON_BASELINE else setup.vehicle)

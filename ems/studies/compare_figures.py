@@ -16,11 +16,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-from sim.components import battery as bat_eq
-from sim.components import generator as gen_eq
+from ems.studies.plots import decimate, save_figure
 from sim import xp_numpy
 from sim.backend import on as on_backend
-from ems.studies.plots import decimate, save_figure
+from sim.components import battery as bat_eq
+from sim.components import generator as gen_eq
 
 COLOURS = {"conventional": "tab:gray", "diesel-preferred": "tab:orange", "battery-preferred": "tab:green",
            "mpc": "tab:purple", "nlp": "tab:blue", "dp": "tab:red", "bound": "black"}

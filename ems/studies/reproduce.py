@@ -230,8 +230,8 @@ def reproduce(cases: Path, out: Path | None, *, dt_s: float = 0.1, workers: int 
               progress: bool = True) -> dict:
     """Run the study; write the report to ``out`` (if given); return the JSON object."""
     from ems.registry import make_controller
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
     jobs = jobs_for(Path(cases), dt_s)
     vehicles = {}
     for job in jobs:  # validate every case here, before any worker starts: a bad file is one clear line

@@ -45,9 +45,9 @@ from pathlib import Path
 
 import tomli_w
 
+from sim.cases.schema import Int, Num, Table
 from sim.cases.vehicles import ENGINE as ENGINE_SCHEMA
 from sim.cases.vehicles import VEHICLE, three_phase_power_W
-from sim.cases.schema import Int, Num, Table
 
 MASS_LIMIT_T = 74.0          # paper: the 744's nominal weight, 74 t (four axles: 18.5 t axle load)
 CAPACITY = "battery.capacity_kWh"

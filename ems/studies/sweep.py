@@ -36,8 +36,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ems.studies.compare import RULES, STRATEGIES, Setup, Task, gap_pct, run_task
-from ems.studies.scenario import (ENGINE, SweepError, engine_scenario, label, make_scenario, parse_sets, scenario_id,
-                          write_toml)
+from ems.studies.scenario import (
+    ENGINE,
+    SweepError,
+    engine_scenario,
+    label,
+    make_scenario,
+    parse_sets,
+    scenario_id,
+    write_toml,
+)
 
 DEFAULT_STRATEGIES = RULES
 KEY = ("scenario_id", "duty", "strategy", "dt_s", "step_s")
@@ -62,8 +70,8 @@ def build_scenarios(vehicle: str, sets: list[str], out: Path) -> tuple[list[tupl
     Returns (axes, scenarios); a bad ``--set`` is a SweepError, a scenario the loader refuses a CaseError."""
     import itertools
 
-    from sim.cases.vehicles import load_vehicle
     from sim.cases.schema import read_toml
+    from sim.cases.vehicles import load_vehicle
     axes = parse_sets(sets)
     base = read_toml(Path(vehicle))
     load_vehicle(vehicle)                       # the base file itself: its own errors first

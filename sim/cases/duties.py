@@ -39,8 +39,24 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.cases.errors import CaseError
-from sim.cases.schema import (ABSENT, NONNEGATIVE, POSITIVE, Choice, Int, Interval, Num, Profile, Table, Tables, Text,
-                        csv_rows, parse_number, read_text, read_toml, show)
+from sim.cases.schema import (
+    ABSENT,
+    NONNEGATIVE,
+    POSITIVE,
+    Choice,
+    Int,
+    Interval,
+    Num,
+    Profile,
+    Table,
+    Tables,
+    Text,
+    csv_rows,
+    parse_number,
+    read_text,
+    read_toml,
+    show,
+)
 from sim.cases.shift import repeated
 
 KIND_DISTANCE = 0

@@ -34,11 +34,36 @@ from sim import xp_numpy
 from sim.backend import on
 from sim.cases.duties import WAGON_TYPES
 from sim.cases.errors import CaseError
-from sim.cases.params import (AuxParams, BatteryParams, BrakeParams, EngineParams, GeneratorParams,
-                        LocoParams, MotorParams, Vehicle, WagonTypes)
-from sim.cases.schema import (ABSENT, DEFAULTS, EFFICIENCY, FRACTION, NONNEGATIVE, POSITIVE, Int, Num, Numbers,
-                        Table, Text, csv_rows, parse_number, read_text, read_toml,
-                        referenced_file, show)
+from sim.cases.params import (
+    AuxParams,
+    BatteryParams,
+    BrakeParams,
+    EngineParams,
+    GeneratorParams,
+    LocoParams,
+    MotorParams,
+    Vehicle,
+    WagonTypes,
+)
+from sim.cases.schema import (
+    ABSENT,
+    DEFAULTS,
+    EFFICIENCY,
+    FRACTION,
+    NONNEGATIVE,
+    POSITIVE,
+    Int,
+    Num,
+    Numbers,
+    Table,
+    Text,
+    csv_rows,
+    parse_number,
+    read_text,
+    read_toml,
+    referenced_file,
+    show,
+)
 
 RPM = math.pi / 30.0
 
