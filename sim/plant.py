@@ -215,7 +215,7 @@ def plant_step(st, acc, cs, row, arrivals, plant, duty, decide, cp, dt):
     p_batt, p_res, p_aux = bus_balance(p_trac, p_aux_req, gs.p_gen_dc, p_dis_max, p_ch_max)
     bt = battery_step(p_batt, soc, bat, dt) if bat.present else NO_BATTERY
     if bat.present:
-        acc[E_BATT_INTERNAL] += (soc - bt.soc1) * bat.capacity_Wh * 3600.0
+        acc[E_BATT_INTERNAL] += (soc - bt.soc1) * bat.capacity_J
         acc[E_BATT_LOSS] += bt.loss_W * dt
         st[S_SOC] = bt.soc1
         st[S_U_DC] = bt.u_b

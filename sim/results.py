@@ -68,8 +68,7 @@ from sim.state import (
     STALLED,
     STATUS_TEXT,
 )
-
-J_PER_KWH = 3.6e6
+from sim.units import J_PER_KWH, KMH_PER_MPS
 
 
 @dataclass
@@ -207,7 +206,7 @@ class Result:
             "component_efficiency": self.component_efficiency(),
             "steps": int(self.steps),
             "wall_s": float(self.wall_s),
-            "max_speed_kmh": float(np.max(s["v_mps"]) * 3.6) if len(s["v_mps"]) else 0.0,
+            "max_speed_kmh": float(np.max(s["v_mps"]) * KMH_PER_MPS) if len(s["v_mps"]) else 0.0,
         }
 
     def component_efficiency(self) -> dict:

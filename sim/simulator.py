@@ -36,6 +36,7 @@ from sim.state import (
     S_U_DC,
     TIME_LIMIT,
 )
+from sim.units import S_PER_H
 
 jit = cached_njit()
 
@@ -97,7 +98,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
         reached = ideal[np.isfinite(ideal)]
         ideal_end = (reached[-1] if len(reached) else d.start_dwell_s) + 2.0 * STALL_S
     if t_limit_s is None:
-        t_limit_s = 4.0 * ideal_end + 4.0 * 3600.0
+        t_limit_s = 4.0 * ideal_end + 4.0 * S_PER_H
     st = _initial_state(vehicle, controller)
     st[S_DWELL] = d.start_dwell_s if d.kind == KIND_DISTANCE else 0.0
     acc = np.zeros(N_ENERGY)

@@ -19,7 +19,7 @@ def one_string(vehicle):
     """``vehicle`` with one of its parallel battery strings (the hybrid 744: 1 of 12, 17 kWh, 86 kW at 5C)."""
     bat = vehicle.battery
     k = bat.n_parallel
-    return vehicle._replace(battery=bat._replace(n_parallel=1, capacity_Wh=bat.capacity_Wh / k,
+    return vehicle._replace(battery=bat._replace(n_parallel=1, capacity_J=bat.capacity_J / k,
                                                  max_discharge_current_A=bat.max_discharge_current_A / k,
                                                  max_charge_current_A=bat.max_charge_current_A / k))
 

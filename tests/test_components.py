@@ -159,7 +159,7 @@ def test_battery_closed_form_is_the_fixed_point_of_eqs_11_12(hybrid744, p_W):
 def test_battery_pack_numbers(hybrid744):
     """326 s x 12 p x 23 Ah x 2.3 V = 206.9 kWh; R = 326 x 1.2 mOhm / 12 = 32.6 mOhm; 5C = 1380 A."""
     b = hybrid744.battery
-    assert b.capacity_Wh == pytest.approx(326 * 12 * 23 * 2.3, rel=1e-12)
+    assert b.capacity_J == pytest.approx(326 * 12 * 23 * 2.3 * 3600.0, rel=1e-12)
     assert battery.resistance_ohm(b) == pytest.approx(326 * 1.2e-3 / 12, rel=1e-12)
     p_dis, p_ch = battery.power_limits_W(0.95, 0.1, b)
     u = battery.open_circuit_V(0.95, b)

@@ -36,7 +36,7 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
     from sim.components import battery as bat_eq
     step_j = 100e3 * 60.0
     bat = hybrid744.battery._replace(cell_resistance_ohm=1e-15, ocv_cell_V=np.full(9, 2.3),
-                                     capacity_Wh=step_j / 0.009 / 3600.0, soc_initial=0.1 + 0.009 * 94)
+                                     capacity_J=step_j / 0.009, soc_initial=0.1 + 0.009 * 94)
     veh = hybrid744._replace(battery=bat, aux=hybrid744.aux._replace(eng_fan_min_W=0.0, eng_fan_max_W=0.0))
     n, dt = 6, 60.0
     d = np.array([300e3, -200e3, 0.0, 400e3, 100e3, 0.0])

@@ -51,7 +51,7 @@ def test_equal_marginal_cost_gives_a_constant_engine_power(hybrid744):
     a_m, b_m = f.p_mech_line
     c0 = float(f.engine_aux(1.0, a_m))
     c1 = float(f.engine_aux(1.0, a_m + b_m * 1e5) - c0) / 1e5
-    de = 0.001 * bat.capacity_Wh * 3600.0
+    de = 0.001 * bat.capacity_J
     p_hand = (np.sum(demand + aux) + n * c0 - de / dt) / (n * (1.0 - c1))
     # IPOPT's tolerance 1e-6 on scaled quantities and the tie-breaking term (which does not move a constant
     # optimum whose level the energy balance fixes): 0.01 % of the power

@@ -394,10 +394,10 @@ def test_battery_step_balance_window_and_limits(name, data):
         u_oc = float(BAT_OCV(soc, b))
         eta = u / u_oc if i > 0.0 else u_oc / u
         assert 0.0 < eta <= 1.0, (i, eta)
-    e_stored = (soc - soc1) * b.capacity_Wh * 3600.0  # J given up by the store (< 0 when charging)
+    e_stored = (soc - soc1) * b.capacity_J  # J given up by the store (< 0 when charging)
     e_terminal = u * i * dt
     loss = e_stored - e_terminal
-    tol = 16 * EPS * b.capacity_Wh * 3600.0 + 1e-12 * abs(e_stored)
+    tol = 16 * EPS * b.capacity_J + 1e-12 * abs(e_stored)
     assert loss == pytest.approx(float(BAT_R(b)) * i * i * dt, abs=tol), (e_stored, e_terminal, loss)
     assert loss >= -tol, loss
 

@@ -171,7 +171,7 @@ def test_set_point_controller_runs_python_every_control_step(hybrid744, duty5):
     c = _ConstantSetPoint(60e3)
     a = simulate(hybrid744, duty5, c)
     n = int(a.summary()["duration_s"]) + 2
-    plan = PlanFollower(1.0, np.ones(n), np.full(n, 60e3), np.full(n + 1, 0.5), hybrid744.battery.capacity_Wh, 1e9,
+    plan = PlanFollower(1.0, np.ones(n), np.full(n, 60e3), np.full(n + 1, 0.5), hybrid744.battery.capacity_J, 1e9,
                         np.full(n, 1e30), np.zeros(0), np.zeros(0), soc_tau_s=1e30)
     b = simulate(hybrid744, duty5, plan)
     assert c.calls == pytest.approx(a.steps / 10, abs=2)

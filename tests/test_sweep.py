@@ -70,7 +70,7 @@ def test_a_field_of_the_engine_file_is_swept_through_an_engine_file_of_the_scena
     assert [e["idle_fuel_lph"] for e in engines] == [1.0, 4.0] and engines[0]["name"] == "CAT C15 403 kW"
     a, b = (load_vehicle(s.file) for s in scenarios)
     assert b.engine.fuel_rate_kgps[0, 0] == pytest.approx(4.0 * a.engine.fuel_rate_kgps[0, 0], rel=1e-12)
-    assert a.loco.mass_kg == b.loco.mass_kg and a.battery.capacity_Wh == b.battery.capacity_Wh
+    assert a.loco.mass_kg == b.loco.mass_kg and a.battery.capacity_J == b.battery.capacity_J
     with pytest.raises(SweepError, match="did you mean 'engine_file.idle_fuel_lph'"):
         parse_set("engine_file.idle_fuel_lp=1")
 

@@ -115,8 +115,9 @@ from ems.rules.hybrid import BatteryPreferred
 from sim.control import NO_CAP_W
 from sim.driver import STANDING
 from sim.state import S_DUTY_DONE, S_ENGINE_ON, S_MODE, S_S, S_SOC, S_T, S_V
+from sim.units import J_PER_KWH
 
-DUMP_TOL_J = 0.01 * 3.6e6  # a block may cost this much more braking energy in the resistor (0.01 kWh)
+DUMP_TOL_J = 0.01 * J_PER_KWH  # a block may cost this much more braking energy in the resistor (0.01 kWh)
 MUST_ON_SHARE = 0.98   # the battery alone cannot serve a demand above this share of its discharge limit
 
 
@@ -198,7 +199,7 @@ class Mpc:
         self.block_s = max(opts.block_s, opts.min_on_s)
         # a block started at a relaxed share s overshoots the relaxed plan by (1 - s) of a block's energy on
         # average; the reference is lowered by that so that the SOC oscillates around the optimum's
-        self._rounding_offset = 0.5 * self.model.p_best_W * self.block_s / (vehicle.battery.capacity_Wh * 3600.0)
+        self._rounding_offset = 0.5 * self.model.p_best_W * self.block_s / (vehicle.battery.capacity_J)
         left = self.edges[:-1]
         self._h = np.diff(self.edges)
         self._in_block = left < self.block_s - 1e-9

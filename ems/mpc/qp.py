@@ -66,11 +66,12 @@ import scipy.sparse as sp
 
 from ems.optimal.casadi_plant import battery_rollout, plant_functions
 from sim.components.genset import best_charging_power_W
+from sim.units import J_PER_KWH
 
 P_S = 1e5            # power unit [W]
 E_S = 1e6            # energy unit [J]
 G_PER_KG = 1e3       # the QP's cost is in grams
-UNSERVED_G_PER_J = 10.0 / 3.6e6 * G_PER_KG   # 10 kg of fuel per kWh not served
+UNSERVED_G_PER_J = 10.0 / J_PER_KWH * G_PER_KG   # 10 kg of fuel per kWh not served
 RESISTOR_G_PER_J = 1e-9                      # a nudge against dissipating what the battery could take
 REG = 1e-2           # tie-breaking regularisation [g per (100 kW)^2 s] on the generator power
 SLOPE_MARGIN = 1.002  # the segment above the knee starts at least this much dearer than the chord: no ties
@@ -134,7 +135,7 @@ class QpModel:
         bat = vehicle.battery
         return cls(free=free, p_best_W=p_best, p_max_W=f.p_max_W, fan_on_W=fan0,
                    fan_per_W=fan_per, price_gpMJ=free.slope1_kgpJ * E_S * G_PER_KG,
-                   capacity_MJ=bat.capacity_Wh * 3600.0 / E_S, soc_min=bat.soc_min, soc_max=bat.soc_max,
+                   capacity_MJ=bat.capacity_J / E_S, soc_min=bat.soc_min, soc_max=bat.soc_max,
                    resistor_max_W=vehicle.brakes.resistor_max_W)
 
 

@@ -45,7 +45,7 @@ def mpc_decide(p, cs, obs):
         return battery_preferred_decide(p.fallback, cs[SP_RULE_STATE:], obs)
     trac_cap = cs[SP_TRAC_CAP]
     if cs[SP_SOC_CAP] > 0.0:
-        cap = min(charge_cap_W(obs.soc, cs[SP_SOC_CAP], p.fallback.capacity_Wh, obs.dt_s), obs.p_ch_max_W)
+        cap = min(charge_cap_W(obs.soc, cs[SP_SOC_CAP], p.fallback.capacity_J, obs.dt_s), obs.p_ch_max_W)
         if on:
             req = charging_request_W(req, p.fallback.p_max_W, obs.p_need_W, cap, obs.p_dis_max_W)
         return Decision(on, req, cap, trac_cap, fin)

@@ -121,7 +121,7 @@ def lower_bound(vehicle, demand: Demand, *, soc_end_window: float = 0.0, tangent
     b_lo, b_hi = -float(np.max(p_ch)), float(np.max(p_dis))
     r_ohm = bat.n_series * bat.cell_resistance_ohm / bat.n_parallel
     k_loss = r_ohm / (bat.n_series * bat.cell_max_V) ** 2
-    cap_j = bat.capacity_Wh * 3600.0
+    cap_j = bat.capacity_J
     s = 1e5  # powers in 100 kW, energies in 100 kJ, fuel in kg per 100 kJ... scaled for the solver
     # variable blocks: P, f, b, i, r (n each), E (n + 1)
     nv = 5 * n + n + 1

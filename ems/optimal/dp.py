@@ -114,7 +114,7 @@ def soc_correction_kg(vehicle, d_soc: float) -> float:
     fuel_rate = steady_points(eng, gen, [p]).fuel_kgps[0]
     current = on(bat_eq.current_A, xp_numpy)(-p, bat.soc_initial, bat)
     internal = -on(bat_eq.open_circuit_V, xp_numpy)(bat.soc_initial, bat) * current  # stored power [W]
-    return float(d_soc * bat.capacity_Wh * 3600.0 * fuel_rate / internal)
+    return float(d_soc * bat.capacity_J * fuel_rate / internal)
 
 
 def fuel_at_start_soc_kg(vehicle, summary: dict) -> float:

@@ -76,12 +76,13 @@ import numpy as np
 from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
 from sim.components.genset import best_charging_power_W
+from sim.units import J_PER_KWH
 
 P_SCALE_W = 1e5   # powers in units of 100 kW,
 E_SCALE_J = 1e6   # stored energy in MJ relative to the start (a 100 kW interval of 1 s moves it by 0.1),
 F_SCALE = 100.0   # fuel in units of 10 g: gradients and multipliers of order one for IPOPT
 REG = 1e-3        # tie-breaking regularisation REG * sum(q^2), see the module docstring
-UNSERVED_KG_PER_J = 10.0 / 3.6e6  # penalty on traction demand not served: 10 kg of fuel per kWh, 50x its cost
+UNSERVED_KG_PER_J = 10.0 / J_PER_KWH  # penalty on traction demand not served: 10 kg of fuel per kWh, 50x its cost
 UNSERVED_TOL_J = 3.6e5           # more unserved than 0.1 kWh: the plan cannot drive the duty
 GOOD = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 # the functions IPOPT's interface builds from the problem and calls; compiled one by one when ``jit``
@@ -173,7 +174,7 @@ class SplitProblem:
         if not bat.soc_min <= self.soc_end <= bat.soc_max:
             raise ValueError(f"terminal SOC {self.soc_end:g} outside the battery's window "
                              f"[{bat.soc_min:g}, {bat.soc_max:g}]")
-        self.c_j = bat.capacity_Wh * 3600.0
+        self.c_j = bat.capacity_J
 
         q = ca.MX.sym("q", n)          # generator set's DC power / P_SCALE
         r = ca.MX.sym("r", n)          # resistor / P_SCALE
@@ -405,9 +406,9 @@ def _optimize(prob, vehicle, demand, opts):
             continue
         p_gen, p_batt, p_res, p_aux, soc, _, unserved = prob.unpack(x_int, on)
         if float(np.sum(unserved)) * dt > UNSERVED_TOL_J:
-            stages[f"fixed_{attempt}"] = dict(st_int, unserved_kWh=float(np.sum(unserved)) * dt / 3.6e6)
+            stages[f"fixed_{attempt}"] = dict(st_int, unserved_kWh=float(np.sum(unserved)) * dt / J_PER_KWH)
             failure = NlpError("fixed on/off", "demand_not_served",
-                               f"{float(np.sum(unserved)) * dt / 3.6e6:.2f} kWh of the traction demand cannot be "
+                               f"{float(np.sum(unserved)) * dt / J_PER_KWH:.2f} kWh of the traction demand cannot be "
                                f"served by engine and battery together (battery too small or terminal SOC too high)")
             scale *= 1.2
             continue

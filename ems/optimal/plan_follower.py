@@ -27,6 +27,7 @@ import numpy as np
 from sim.control import NO_CAP_W, Decision
 from sim.driver import STANDING
 from sim.numba_cache import cached_njit
+from sim.units import J_PER_KWH
 
 FUEL_TOL = 0.01      # replay fuel within 1 % of the plan's
 SOC_TOL = 0.01       # and SOC within 1 percentage point of the plan's at every interval boundary
@@ -38,7 +39,7 @@ class PlanParams(NamedTuple):
     on: np.ndarray             # engine on (1/0) per interval (N)
     p_gen_W: np.ndarray        # planned generator DC power per interval (N)
     soc: np.ndarray            # planned SOC at the interval boundaries (N + 1)
-    capacity_Wh: float
+    capacity_J: float
     p_max_W: float             # ceiling of the request
     soc_tau_s: float           # SOC error -> power correction time constant
     departures_s: np.ndarray   # the reference run's departure of every movement (M; empty for a trace)
@@ -78,7 +79,7 @@ def plan_decide(p, cs, obs):
         return Decision(False, 0.0, NO_CAP_W, trac_cap, obs.duty_done)
     w = min(max(x - k, 0.0), 1.0)
     soc_ref = (1.0 - w) * p.soc[k] + w * p.soc[k + 1]
-    req = p.p_gen_W[k] + (soc_ref - obs.soc) * p.capacity_Wh * 3600.0 / p.soc_tau_s
+    req = p.p_gen_W[k] + (soc_ref - obs.soc) * p.capacity_J / p.soc_tau_s
     return Decision(True, min(max(req, 0.0), p.p_max_W), NO_CAP_W, trac_cap, obs.duty_done)
 
 
@@ -88,7 +89,7 @@ class PlanFollower:
     on: np.ndarray
     p_gen_W: np.ndarray
     soc: np.ndarray              # planned SOC at the interval boundaries (N + 1)
-    capacity_Wh: float
+    capacity_J: float
     p_max_W: float
     p_trac_max_W: np.ndarray = None  # traction cap per interval: the reference run's (``ems.optimal.demand``)
     departures_s: np.ndarray = None  # the reference run's movement times
@@ -101,7 +102,7 @@ class PlanFollower:
     def from_plan(cls, plan, vehicle, name="nlp", **options):
         d = plan.demand
         return cls(plan.dt_s, np.asarray(plan.on, dtype=float), np.asarray(plan.p_gen_W, dtype=float),
-                   np.asarray(plan.soc, dtype=float), vehicle.battery.capacity_Wh, plan.p_max_W,
+                   np.asarray(plan.soc, dtype=float), vehicle.battery.capacity_J, plan.p_max_W,
                    np.asarray(d.p_trac_max_W if d is not None else np.full(len(plan.on), NO_CAP_W), dtype=float),
                    np.asarray(d.departures_s if d is not None and d.departures_s is not None else [], dtype=float),
                    np.asarray(d.arrivals_s if d is not None and d.arrivals_s is not None else [], dtype=float),
@@ -109,7 +110,7 @@ class PlanFollower:
 
     def parameters(self) -> PlanParams:
         f = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
-        return PlanParams(float(self.dt_s), f(self.on), f(self.p_gen_W), f(self.soc), float(self.capacity_Wh),
+        return PlanParams(float(self.dt_s), f(self.on), f(self.p_gen_W), f(self.soc), float(self.capacity_J),
                           float(self.p_max_W), float(self.soc_tau_s), f(self.departures_s), f(self.arrivals_s),
                           f(self.p_trac_max_W))
 
@@ -142,7 +143,7 @@ def _limiting_block(plan, result) -> str:
     """Which block kept the run from the plan: the largest of the energies it could not deliver."""
     s = result.series
     dt = result.dt_s
-    short_gen = float(np.sum(np.clip(s["P_gen_req_W"] - s["P_gen_dc_W"], 0.0, None)) * dt) / 3.6e6
+    short_gen = float(np.sum(np.clip(s["P_gen_req_W"] - s["P_gen_dc_W"], 0.0, None)) * dt) / J_PER_KWH
     at_dis = float(np.sum((s["P_batt_W"] >= s["P_batt_dis_max_W"] - 1.0) & (s["P_batt_W"] > 0)) * dt)
     at_ch = float(np.sum((s["P_batt_W"] <= -s["P_batt_ch_max_W"] + 1.0) & (s["P_batt_W"] < 0)) * dt)
     summ = result.summary()

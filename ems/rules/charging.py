@@ -8,9 +8,9 @@ jit = cached_njit()
 
 
 @jit
-def charge_cap_W(soc, soc_stop, capacity_Wh, dt):
+def charge_cap_W(soc, soc_stop, capacity_J, dt):
     """Charge power [W] that brings the stored energy to ``soc_stop`` within this step (0 above it)."""
-    return max((soc_stop - soc) * capacity_Wh * 3600.0 / dt, 0.0)
+    return max((soc_stop - soc) * capacity_J / dt, 0.0)
 
 
 @jit

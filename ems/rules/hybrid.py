@@ -39,7 +39,7 @@ SOC_TOL = 1e-4  # a threshold counts as reached this close to it (SOC, [-])
 
 
 class DieselPreferredParams(NamedTuple):
-    capacity_Wh: float       # battery capacity, for the charge cap at the stop threshold
+    capacity_J: float       # battery capacity, for the charge cap at the stop threshold
     p_max_W: float           # largest DC power of the generator set
     p_charge_W: float        # charging power
     soc_stop: float          # charging stops here
@@ -49,7 +49,7 @@ class DieselPreferredParams(NamedTuple):
 
 
 class BatteryPreferredParams(NamedTuple):
-    capacity_Wh: float
+    capacity_J: float
     p_max_W: float
     p_charge_W: float
     soc_stop: float
@@ -65,7 +65,7 @@ CHARGING = 0                  # battery-preferred state: charging (1/0), and T_O
 @dataclass(frozen=True)
 class _Hybrid:
     """Options shared by the two hybrid rules (defaults: the paper's values)."""
-    capacity_Wh: float               # battery capacity, for the charge cap at the stop threshold
+    capacity_J: float               # battery capacity, for the charge cap at the stop threshold
     p_max_W: float                   # largest DC power of the generator set (``sim.components.genset``)
     p_charge_W: float                # charging power: the best point by default (``for_vehicle``)
     soc_stop: float = 0.95           # charging stops here (paper)
@@ -85,7 +85,7 @@ class _Hybrid:
         eng, gen = vehicle.engine, vehicle.generator
         if options.get("p_charge_W") is None:
             options["p_charge_W"] = best_charging_power_W(eng, gen)
-        return cls(capacity_Wh=vehicle.battery.capacity_Wh, p_max_W=max_dc_power_W(eng, gen), **options)
+        return cls(capacity_J=vehicle.battery.capacity_J, p_max_W=max_dc_power_W(eng, gen), **options)
 
 
 @jit
@@ -93,10 +93,10 @@ def diesel_preferred_decide(p, cs, obs):
     """Diesel-preferred hybrid; see the module docstring."""
     dt, soc, p_need = obs.dt_s, obs.soc, obs.p_need_W
     was_on = obs.engine_on
-    cap = min(charge_cap_W(soc, p.soc_stop, p.capacity_Wh, dt), obs.p_ch_max_W)
+    cap = min(charge_cap_W(soc, p.soc_stop, p.capacity_J, dt), obs.p_ch_max_W)
     cs[T_ON] = cs[T_ON] + dt if was_on else 0.0
     if obs.duty_done:
-        target_cap = charge_cap_W(soc, p.soc_end, p.capacity_Wh, dt)
+        target_cap = charge_cap_W(soc, p.soc_end, p.capacity_J, dt)
         charge = soc < p.soc_end - SOC_TOL
         on = charge or (was_on and cs[T_ON] < p.min_on_s)
         req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, min(target_cap, obs.p_ch_max_W),
@@ -127,7 +127,7 @@ def battery_preferred_decide(p, cs, obs):
     elif soc >= stop - SOC_TOL:
         cs[CHARGING] = 0.0
     on = cs[CHARGING] != 0.0 or (was_on and cs[T_ON] < p.min_on_s)
-    cap = min(charge_cap_W(soc, stop, p.capacity_Wh, dt), obs.p_ch_max_W)
+    cap = min(charge_cap_W(soc, stop, p.capacity_J, dt), obs.p_ch_max_W)
     req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if on else 0.0
     return Decision(on, req, cap, NO_CAP_W, done and not on)
 

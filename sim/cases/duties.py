@@ -58,6 +58,7 @@ from sim.cases.schema import (
     show,
 )
 from sim.cases.shift import repeated
+from sim.units import KMH_PER_MPS
 
 KIND_DISTANCE = 0
 KIND_TRACE = 1
@@ -194,7 +195,7 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
     d = repeated(DUTY.read(path, "", read_toml(path)), repeat)
     gx, gv = d["track"]["grade"]
     lx, lv = d["track"]["speed_limit"]
-    lv = lv / 3.6
+    lv = lv / KMH_PER_MPS
     track_start = max(gx[0], lx[0])
     on_track = (f"must lie on the track, which begins at {track_start:g} m (the later of the first track.grade "
                 f"and track.speed_limit positions)")
@@ -216,7 +217,7 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
         if x1 < track_start:
             raise CaseError(path, f"{where}.to_m", f"{on_track}, got {show(x1)}")
         _check_train(path, where, mv)
-        cap = mv["max_speed_kmh"] / 3.6 if mv["max_speed_kmh"] is not None else math.inf
+        cap = mv["max_speed_kmh"] / KMH_PER_MPS if mv["max_speed_kmh"] is not None else math.inf
         direction = 1.0 if x1 > x else -1.0
         ls, lvals = _segments_along_path(lx, lv, x, x1, s)
         gs, gvals = _segments_along_path(gx, gv, x, x1, s)
@@ -305,7 +306,7 @@ def _load_trace(path: Path) -> Duty:
         move_wagon_kg=empty, move_wagon_type=np.zeros(0, dtype=np.int64), move_wagons=empty,
         lim_offset=np.zeros(1, dtype=np.int64), lim_s_m=empty, lim_v_mps=empty,
         grd_offset=np.zeros(1, dtype=np.int64), grd_s_m=empty, grd_permille=empty,
-        trace_t_s=t.astype(np.float64), trace_v_mps=(v / 3.6).astype(np.float64),
+        trace_t_s=t.astype(np.float64), trace_v_mps=(v / KMH_PER_MPS).astype(np.float64),
         trace_grade_permille=col.get("grade_permille", np.zeros_like(t)).astype(np.float64),
         trace_wagon_kg=(1000.0 * mass).astype(np.float64),
         trace_wagon_type=WAGON_TYPES.index(TRACE_DEFAULT_WAGON_TYPE))

@@ -71,7 +71,7 @@ class BatteryParams(NamedTuple):
     present: bool
     n_series: int
     n_parallel: int
-    capacity_Wh: float             # C_bat
+    capacity_J: float              # C_bat, stored energy at SOC 1 [J] (the case file's Ah x V, converted here)
     ocv_soc: np.ndarray            # open-circuit cell voltage against SOC
     ocv_cell_V: np.ndarray
     cell_resistance_ohm: float     # R_icell

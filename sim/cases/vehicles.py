@@ -64,6 +64,7 @@ from sim.cases.schema import (
     referenced_file,
     show,
 )
+from sim.units import J_PER_KWH, J_PER_WH, KMH_PER_MPS, S_PER_H
 
 RPM = math.pi / 30.0
 
@@ -77,7 +78,7 @@ class _FrictionOnly(NamedTuple):
     fmep_cm_Pa_per_mps: float
     fmep_cm2_Pa_per_mps2: float
     peak_pressure_Pa: float
-KMH = 1.0 / 3.6
+KMH = 1.0 / KMH_PER_MPS
 
 # wagon resistance (N/kN, V in km/h; cases/SOURCES.md#wagons: Czech formulas) and rotating-mass coefficients
 # (Table III: passenger coach 1.05-1.06, freight car 1.04-1.12; the middle of each range)
@@ -257,7 +258,7 @@ def read_bsfc_map(path, *, lhv_MJ_per_kg=None):
     if len(rows) < 3:
         raise CaseError(path, "rows", f"need at least 2 speed rows for the interpolation, got {len(rows) - 1}")
     rpm, maxtrq, bsfc = [], [], []
-    min_bsfc = None if lhv_MJ_per_kg is None else 3600.0 / lhv_MJ_per_kg
+    min_bsfc = None if lhv_MJ_per_kg is None else J_PER_KWH / 1e3 / lhv_MJ_per_kg
     for n, row in rows[1:]:
         if len(row) != len(header):
             raise CaseError(path, f"line {n}", f"has {len(row)} values, the header has {len(header)}")
@@ -334,7 +335,7 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
         b = np.vstack([b[0], b])
         mt = np.concatenate([[mt[0]], mt])
     omega = speed * RPM
-    rate = b * 1e-3 / 3.6e6 * trq[None, :] * omega[:, None]  # g/kWh * W -> kg/s
+    rate = b * 1e-3 / J_PER_KWH * trq[None, :] * omega[:, None]  # g/kWh * W -> kg/s
     pf = friction_power_W(omega)
     zero = idle_fuel_kgps * pf / np.interp(idle_rpm * RPM, omega, pf)
     zero = np.minimum(zero, 0.9 * rate[:, 0])
@@ -410,7 +411,7 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
 
     omega, trq, table, mt_w, mt = build_fuel_map(
         rpm, maxtrq, torque, bsfc, speed_scale=speed_scale, torque_scale=torque_scale, idle_rpm=idle_w / RPM,
-        idle_fuel_kgps=idle_fuel * density / 1000.0 / 3600.0, friction_power_W=friction_power_W)
+        idle_fuel_kgps=idle_fuel * density / 1000.0 / S_PER_H, friction_power_W=friction_power_W)
     return name, EngineParams(
         rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
         inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,
@@ -518,7 +519,7 @@ def load_vehicle(path) -> Vehicle:
     if b is not None:
         n_s, n_p, q_Ah = b["cells_in_series"], b["strings_in_parallel"], b["cell_capacity_Ah"]
         bat = BatteryParams(
-            present=True, n_series=n_s, n_parallel=n_p, capacity_Wh=n_s * n_p * q_Ah * b["cell_nominal_V"],
+            present=True, n_series=n_s, n_parallel=n_p, capacity_J=n_s * n_p * q_Ah * b["cell_nominal_V"] * J_PER_WH,
             ocv_soc=b["ocv_soc"], ocv_cell_V=b["ocv_cell_V"], cell_resistance_ohm=b["cell_resistance_mohm"] * 1e-3,
             max_discharge_current_A=b["max_discharge_C"] * q_Ah * n_p,
             max_charge_current_A=b["max_charge_C"] * q_Ah * n_p,
@@ -526,7 +527,7 @@ def load_vehicle(path) -> Vehicle:
             soc_derate_discharge=b["soc_derate_discharge"], soc_derate_charge=b["soc_derate_charge"],
             soc_initial=b["soc_initial"])
     else:
-        bat = BatteryParams(present=False, n_series=1, n_parallel=1, capacity_Wh=1.0,
+        bat = BatteryParams(present=False, n_series=1, n_parallel=1, capacity_J=1.0,
                             ocv_soc=np.array([0.0, 1.0]), ocv_cell_V=np.array([1.0, 1.0]), cell_resistance_ohm=1.0,
                             max_discharge_current_A=0.0, max_charge_current_A=0.0, cell_min_V=0.0, cell_max_V=1.0,
                             soc_min=0.0, soc_max=1.0, soc_derate_discharge=0.0, soc_derate_charge=1.0,

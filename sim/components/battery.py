@@ -52,9 +52,9 @@ def power_limits_W(soc, dt_s, p):
     """
     u_oc = open_circuit_V(soc, p)
     r = resistance_ohm(p)
-    e_Wh = soc * p.capacity_Wh
-    i_energy_dis = xp.fmax((e_Wh - p.soc_min * p.capacity_Wh) * 3600.0 / (u_oc * dt_s), 0.0)
-    i_energy_ch = xp.fmax((p.soc_max * p.capacity_Wh - e_Wh) * 3600.0 / (u_oc * dt_s), 0.0)
+    e_J = soc * p.capacity_J
+    i_energy_dis = xp.fmax((e_J - p.soc_min * p.capacity_J) / (u_oc * dt_s), 0.0)
+    i_energy_ch = xp.fmax((p.soc_max * p.capacity_J - e_J) / (u_oc * dt_s), 0.0)
     i_volt_dis = xp.fmax((u_oc - p.n_series * p.cell_min_V) / r, 0.0)
     i_volt_ch = xp.fmax((p.n_series * p.cell_max_V - u_oc) / r, 0.0)
     i_dis = xp.fmin(xp.fmin(p.max_discharge_current_A, i_volt_dis), i_energy_dis)
@@ -70,4 +70,4 @@ def power_limits_W(soc, dt_s, p):
 @equation
 def soc_after(soc, current_A_, dt_s, p):
     """SOC after a step at constant current: stored energy falls by U_oc I dt."""
-    return soc - open_circuit_V(soc, p) * current_A_ * dt_s / (3600.0 * p.capacity_Wh)
+    return soc - open_circuit_V(soc, p) * current_A_ * dt_s / p.capacity_J
