@@ -72,7 +72,22 @@ def get(name: str) -> Strategy:
 
 
 def make_controller(name: str, vehicle=None, **options):
-    """The controller of the rule-family strategy ``name`` for ``vehicle``."""
+    """The controller of the rule-family strategy ``name`` for ``vehicle``.
+
+    Parameters
+    ----------
+    name : str
+        A strategy of the ``rule`` family (``names("rule")``).
+    vehicle : sim.cases.params.Vehicle
+        The vehicle it controls (the hybrid rules read its battery and generator set).
+    **options
+        The strategy's options in SI units with unit-suffixed names (``soc_start``, ``min_on_s``,
+        ``p_charge_W``, ``idle_shutdown_s``, ...); an unknown one is a TypeError.
+
+    Returns
+    -------
+    sim.control.Controller
+    """
     s = get(name)
     if s.family != "rule":
         raise ValueError(f"strategy {name!r} is not a rule; it is run by ems optimize or the MPC")

@@ -85,7 +85,39 @@ def _initial_state(vehicle, controller):
 
 def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1,
              t_limit_s: float | None = None) -> Result:
-    """Simulate ``duty`` with ``vehicle`` under ``controller``; see ``sim.results.Result``."""
+    """Simulate a duty with a vehicle under a controller, step by step.
+
+    Parameters
+    ----------
+    vehicle : sim.cases.params.Vehicle
+        From ``sim.cases.load_vehicle``.
+    duty : sim.cases.duties.Duty
+        From ``sim.cases.load_duty`` (a distance-based duty or a measured speed trace).
+    controller : sim.control.Controller
+        A strategy, e.g. ``ems.registry.make_controller("battery-preferred", vehicle)``.
+    dt_s : float
+        Plant step [s] (default 0.1 s).
+    log_every : int
+        Log every N-th step (the energy accounts and summaries use every step).
+    t_limit_s : float, optional
+        Simulated time after which the run stops with status "time limit" [s]; default four times the
+        ideal schedule plus 4 h.
+
+    Returns
+    -------
+    sim.results.Result
+        The time series, the summary (``Result.summary()``) and the energy balance
+        (``Result.energy_balance()``).
+
+    Examples
+    --------
+    >>> from sim.cases import load_duty, load_vehicle
+    >>> from ems.registry import make_controller
+    >>> v = load_vehicle("cases/vehicles/hybrid744.toml")
+    >>> r = simulate(v, load_duty("cases/duties/duty5.toml"), make_controller("battery-preferred", v))
+    >>> r.completed
+    True
+    """
     if not (dt_s > 0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
     if log_every < 1:

@@ -23,7 +23,7 @@ The optima (NLP, DP, bound) and the MPC's preview are for the trajectory the tra
 battery-preferred run (``ems.optimal.demand``); the rules' and the MPC's runs drive their own, which differs by
 the power limits only (the reported ``time_lost_s``).
 
-Choices where the issue is silent (also in the report):
+Choices made here (also in the report):
 
 * the decision interval ``step_s`` of the NLP, the DP, the bound's data and the MPC's control step is one
   option (1 s by default); the bound merges intervals into 5-s blocks whatever the step (``ems.optimal.bound``);

@@ -1,7 +1,7 @@
 """``ems reproduce``: the paper's study, three locomotive variants on its eight duties (section V).
 
 Variants (Table IV): the diesel 744 with the ``conventional`` rule, the hybrid 744 with
-``diesel-preferred`` and with ``battery-preferred`` (``ems.rules.strategies``). The 24 runs go in parallel
+``diesel-preferred`` and with ``battery-preferred`` (``ems.rules.hybrid``). The 24 runs go in parallel
 (``ems.studies.parallel``); the report puts every run in one table, draws the paper's Figs. 29-32 and the duty-5
 detail (Figs. 24, 26-28), and sets our figures beside the paper's own with a computed reason where they
 differ. No parameter is calibrated to the paper's results; the report says so.
@@ -26,7 +26,7 @@ PAPER = {
     "duty5_saving_pct": {"diesel-preferred": 31.0},
     "mean_saving_pct": {"diesel-preferred": 27.0, "battery-preferred": 70.0},
 }
-AIM_PP = 5.0  # the issue's aim: within 5 percentage points on the two means and on duty 5
+AIM_PP = 5.0  # the aim: within 5 percentage points of the paper on the two means and on duty 5
 
 COLUMNS = ("duty", "variant", "vehicle", "completed", "fuel_l", "fuel_kg", "duration_min", "after_duty_min",
            "moving_share", "engine_on_min", "idle_min", "engine_starts", "soc_end", "saving_pct",

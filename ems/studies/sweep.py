@@ -15,7 +15,7 @@ scenario. When every task is in, ``OUT/results.parquet`` holds the sweep's rows 
 the gap of each strategy to the bound of its scenario and duty (``gap_bound_pct``), and the figures are
 written (``ems.studies.sweep_figures``).
 
-Choices where the issue is silent:
+Choices made here:
 
 * the strategies are the rules by default, the lower bound is added unless ``bound=False``;
   ``conventional`` is refused (it runs on the baseline vehicle, the same in every scenario: ``ems compare``);
