@@ -1,34 +1,39 @@
-"""The controller interface: what the plant tells a strategy every step, what the strategy answers, and
-the protocol a strategy implements.
+"""The controller interface: what the plant tells a strategy every step, what the strategy answers, the
+protocol a strategy implements, and the compiled decision switch.
 
 Every plant step (``sim.plant``, stage 4) the energy management sees an ``Observation`` and answers with
 a ``Decision``: whether the engine runs, how much DC power the generator set should deliver, a cap on
 battery charging and one on traction power. The battery, directly on the bus, takes the rest within its
 limits, the braking resistor what nobody can take.
 
-For speed the decision runs inside the compiled simulator. A strategy hands the simulator
+For speed the decision runs inside the compiled simulator. A strategy has
 
-* ``decide``: a numba-compiled function ``decide(params, state, obs) -> Decision``;
-* ``parameters()``: its typed parameters (a ``NamedTuple`` of floats and float arrays), passed to
-  ``decide`` unchanged;
-* ``initial_state()``: a float array that ``decide`` may update (timers, latches);
-* ``engine_on_at_start()``.
+* typed parameters, ``parameters()``: an instance of a NamedTuple class of its own (floats and float
+  arrays, SI units);
+* a numba-compiled ``decide(params, state, obs) -> Decision``, registered for that class with
+  ``register_decision(ParamsClass, decide)``;
+* ``initial_state()``: a float array that ``decide`` may update (timers, latches), and
+  ``engine_on_at_start()``.
 
-The simulator compiles its time loop once per ``decide`` function (numba specialises on the function
-passed in and caches each specialisation on disk), so a new strategy needs no change here or in the
-plant: its own module and the strategy registry (``ems.registry``) are all it touches.
+The plant calls ``decide`` below, the compiled switch: numba picks the implementation registered for the
+type of the parameters when it compiles the step (an ``overload``), so the plant never imports a
+strategy, a new strategy touches only its own module and the strategy registry (``ems.registry``), and
+each strategy's compiled step is cached on disk under its parameters' type (a function passed into
+the step as a value would be keyed by an object that is new in every process, and never found again).
 
 A strategy that must run Python (an MPC solving a QP) is a ``SetPointController``: it also has
 ``control_dt_s`` and ``update(plant_state, state)``, which the simulator calls every ``control_dt_s``
 between segments of compiled steps. ``update`` reads the plant's state vector (``sim.state``) and
 writes ``state``, which its compiled ``decide`` then reads. ``setpoint_decide`` is the simplest such
-``decide``: the state is ``[engine on (1/0), generator DC power request [W], finished (1/0)]``.
+``decide``: the state is ``[engine on (1/0), generator DC power request [W], finished (1/0)]``, the
+parameters ``NoParameters()``.
 """
 from __future__ import annotations
 
-from typing import Callable, NamedTuple, Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
+from numba.extending import overload
 
 from sim.numba_cache import cached_njit
 
@@ -65,10 +70,9 @@ class Decision(NamedTuple):
 class Controller(Protocol):
     """What ``sim.simulator.simulate`` needs from a strategy."""
     name: str
-    decide: Callable          # numba-compiled ``decide(params, state, obs: Observation) -> Decision``
 
     def parameters(self) -> tuple:
-        """The typed parameters ``decide`` receives (a NamedTuple)."""
+        """The typed parameters its registered ``decide`` receives (a NamedTuple, ``register_decision``)."""
 
     def initial_state(self) -> np.ndarray:
         """Float state of ``decide`` at t = 0."""
@@ -89,6 +93,23 @@ class NoParameters(NamedTuple):
     """Parameters of a ``decide`` that needs none."""
 
 
+def decide(params, state, obs):
+    """The compiled decision switch (only callable from compiled code): the ``decide`` registered for the
+    type of ``params`` (``register_decision``), applied to the controller's ``state`` and ``obs``."""
+    raise NotImplementedError("sim.control.decide is called from compiled code only")
+
+
+def register_decision(params_class, fn):
+    """Make ``decide`` call the compiled ``fn(params, state, obs) -> Decision`` for parameters of the
+    NamedTuple class ``params_class``. Returns ``fn``."""
+    @overload(decide)
+    def _decide_for(params, state, obs):
+        if getattr(params, "instance_class", None) is params_class:
+            return lambda params, state, obs: fn(params, state, obs)
+        return None
+    return fn
+
+
 SP_ON, SP_REQUEST, SP_FINISHED = range(3)  # the state of ``setpoint_decide``
 N_SETPOINT = 3
 
@@ -98,6 +119,9 @@ def setpoint_decide(params, state, obs):
     """The set-points a Python controller wrote: engine on (1/0), generator DC power request [W],
     finished (1/0); no charge or traction cap."""
     return Decision(state[SP_ON] != 0.0, state[SP_REQUEST], NO_CAP_W, NO_CAP_W, state[SP_FINISHED] != 0.0)
+
+
+register_decision(NoParameters, setpoint_decide)
 
 
 def has_python_side(controller) -> bool:

@@ -49,7 +49,7 @@ from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
 from sim.components import motor as mot_eq
 from sim.components import vehicle as veh_eq
-from sim.control import Observation
+from sim.control import Observation, decide
 from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
 from sim.numba_cache import cached_njit
 from sim.sources import BatteryStep, aux_demand, battery_step, bus_balance, genset_step
@@ -160,9 +160,9 @@ def advance(st, tr, mo, gs, pw, awake, aux, m, mode, s1, on, duty_done, v0, p_ba
 
 
 @jit
-def plant_step(st, acc, cs, row, arrivals, plant, duty, decide, cp, dt):
+def plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt):
     """Advance the state ``st`` by ``dt``; accumulate energies in ``acc``; write the channels in ``row``.
-    ``decide(cp, cs, obs)`` is the controller's decision (``sim.control``). Returns False when the run is
+    ``cp`` and ``cs`` are the controller's parameters and state (``sim.control.decide``). Returns False when the run is
     over (finished or failed; see ``S_STATUS``)."""
     loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi = plant
     t0, v0, u_dc, soc = st[S_T], st[S_V], st[S_U_DC], st[S_SOC]

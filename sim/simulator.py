@@ -1,7 +1,7 @@
 """simulate(vehicle, duty, controller, dt_s=0.1) -> Result.
 
 The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer, and is
-compiled once per controller ``decide`` function (``sim.control``). The Python side only grows the
+compiled (and cached) once per type of controller parameters (``sim.control.decide``). The Python side only grows the
 buffer and, for a set-point controller (``sim.control.SetPointController``: an MPC solving a QP, say),
 calls its ``update(state, cs)`` every ``control_dt_s`` between segments; ``update`` reads the plant's
 state vector (``sim.state``) and writes the controller's state ``cs``, which its ``decide`` reads.
@@ -42,14 +42,14 @@ jit = cached_njit()
 
 
 @jit
-def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, plant, duty, decide, cp, dt):
+def run_segment(st, acc, cs, log, log_every, max_steps, t_limit, arrivals, plant, duty, cp, dt):
     """Run up to ``max_steps`` steps or until the log is full or the run ends.
     Returns (steps done, rows logged)."""
     row = np.zeros(log.shape[1])
     n_rows = 0
     k = 0
     while k < max_steps:
-        alive = plant_step(st, acc, cs, row, arrivals, plant, duty, decide, cp, dt)  # X
+        alive = plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt)
         k += 1
         step_no = int(round(st[S_T] / dt))
         if step_no % log_every == 0 or not alive:
@@ -153,8 +153,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
             used = 0
         if python_side:
             controller.update(st, cs)  # writes the set-points its decide reads
-        k, n = run_segment(st, acc, cs, log[used:], log_every, per_segment, t_limit_s, arrivals, plant, d,
-                           controller.decide, cp, dt_s)
+        k, n = run_segment(st, acc, cs, log[used:], log_every, per_segment, t_limit_s, arrivals, plant, d, cp, dt_s)
         steps += k
         used += n
         if st[S_STATUS] != RUNNING:

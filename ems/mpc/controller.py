@@ -59,10 +59,10 @@ Driving the previewed run
 The controller splits the power; the train control drives. But the split changes the driving: with the
 engine on, the bus offers the traction more than the reference run's battery alone, so the train would
 accelerate harder than the run the preview and the offline optimum describe, reach higher speeds on short
-movements and brake from them. The plan follower (``ems.optimal.plan_follower``) caps traction at the reference run's power for the
-same reason. The MPC does so too, and gives the cap back where the train falls behind the previewed
-speed (a heavier train, a start after an unplanned stop): for the next control step the traction's DC
-power is capped at (``traction_cap_W``)
+movements and brake from them. The plan follower (``ems.optimal.plan_follower``) caps traction at the
+reference run's power for the same reason. The MPC does so too, and gives the cap back where the train
+falls behind the previewed speed (a heavier train, a start after an unplanned stop): for the next control
+step the traction's DC power is capped at (``traction_cap_W``)
 
     P_cap = max P_ref over [tau, tau + control step] + catch_up_gain * P_rated * max(v_ref - v, 0) / max(v_ref, 1 m/s)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ems.rules.charging import bus_takes_W, charge_cap_W, charging_request_W
 from ems.rules.hybrid import BatteryPreferredParams, battery_preferred_decide
-from sim.control import NO_CAP_W, Decision
+from sim.control import NO_CAP_W, Decision, register_decision
 from sim.numba_cache import cached_njit
 
 SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_TRIM, SP_RULE_STATE = range(8)
@@ -52,3 +52,6 @@ def mpc_decide(p, cs, obs):
     if cs[SP_TRIM] != 0.0:
         req = bus_takes_W(req, obs.p_need_W, obs.p_ch_max_W)
     return Decision(on, req, NO_CAP_W, trac_cap, fin)
+
+
+register_decision(MpcParams, mpc_decide)

@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.control import NO_CAP_W, Decision
+from sim.control import NO_CAP_W, Decision, register_decision
 from sim.driver import STANDING
 from sim.numba_cache import cached_njit
 from sim.units import J_PER_KWH
@@ -81,6 +81,9 @@ def plan_decide(p, cs, obs):
     soc_ref = (1.0 - w) * p.soc[k] + w * p.soc[k + 1]
     req = p.p_gen_W[k] + (soc_ref - obs.soc) * p.capacity_J / p.soc_tau_s
     return Decision(True, min(max(req, 0.0), p.p_max_W), NO_CAP_W, trac_cap, obs.duty_done)
+
+
+register_decision(PlanParams, plan_decide)
 
 
 @dataclass(frozen=True)

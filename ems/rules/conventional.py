@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.control import NO_CAP_W, Decision
+from sim.control import NO_CAP_W, Decision, register_decision
 from sim.driver import STANDING
 from sim.numba_cache import cached_njit
 
@@ -41,6 +41,9 @@ def conventional_decide(p, cs, obs):
             on = False
     finished = obs.duty_done and not on
     return Decision(on, max(obs.p_need_W, 0.0), NO_CAP_W, NO_CAP_W, finished)
+
+
+register_decision(ConventionalParams, conventional_decide)
 
 
 @dataclass(frozen=True)

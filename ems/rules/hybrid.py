@@ -30,7 +30,7 @@ import numpy as np
 
 from ems.rules.charging import charge_cap_W, charging_request_W
 from sim.components.genset import best_charging_power_W, max_dc_power_W
-from sim.control import NO_CAP_W, Decision
+from sim.control import NO_CAP_W, Decision, register_decision
 from sim.driver import STANDING
 from sim.numba_cache import cached_njit
 
@@ -114,6 +114,9 @@ def diesel_preferred_decide(p, cs, obs):
     return Decision(True, min(max(p_need, 0.0), p.p_max_W), cap, NO_CAP_W, False)
 
 
+register_decision(DieselPreferredParams, diesel_preferred_decide)
+
+
 @jit
 def battery_preferred_decide(p, cs, obs):
     """Battery-preferred hybrid; see the module docstring."""
@@ -130,6 +133,9 @@ def battery_preferred_decide(p, cs, obs):
     cap = min(charge_cap_W(soc, stop, p.capacity_J, dt), obs.p_ch_max_W)
     req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if on else 0.0
     return Decision(on, req, cap, NO_CAP_W, done and not on)
+
+
+register_decision(BatteryPreferredParams, battery_preferred_decide)
 
 
 @dataclass(frozen=True)
