@@ -162,8 +162,8 @@ def advance(st, tr, mo, gs, pw, awake, aux, m, mode, s1, on, duty_done, v0, p_ba
 @jit
 def plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt):
     """Advance the state ``st`` by ``dt``; accumulate energies in ``acc``; write the channels in ``row``.
-    ``cp`` and ``cs`` are the controller's parameters and state (``sim.control.decide``). Returns False when the run is
-    over (finished or failed; see ``S_STATUS``)."""
+    ``cp`` and ``cs`` are the controller's parameters and state (``sim.control.decide``). Returns False
+    when the run is over (finished or failed; see ``S_STATUS``)."""
     loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi = plant
     t0, v0, u_dc, soc = st[S_T], st[S_V], st[S_U_DC], st[S_SOC]
     engine_on0 = st[S_ENGINE_ON] != 0.0

@@ -1,8 +1,8 @@
 """simulate(vehicle, duty, controller, dt_s=0.1) -> Result.
 
-The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer, and is
-compiled (and cached) once per type of controller parameters (``sim.control.decide``). The Python side only grows the
-buffer and, for a set-point controller (``sim.control.SetPointController``: an MPC solving a QP, say),
+The time loop runs compiled (``run_segment``) in segments that fill a preallocated log buffer; it is
+compiled (and cached) once per type of controller parameters (``sim.control.decide``). The Python side
+only grows the buffer and, for a set-point controller (``sim.control.SetPointController``: an MPC solving a QP, say),
 calls its ``update(state, cs)`` every ``control_dt_s`` between segments; ``update`` reads the plant's
 state vector (``sim.state``) and writes the controller's state ``cs``, which its ``decide`` reads.
 Memory grows with the logged steps only (``log_every`` logs every N-th step).

@@ -11,7 +11,6 @@ from sim.control import (
     SP_ON,
     SP_REQUEST,
     NoParameters,
-    setpoint_decide,
 )
 from sim.simulator import simulate
 from tests.conftest import CASES, DUTIES, write_duty
@@ -144,7 +143,6 @@ dwell_s = 5
 class _ConstantSetPoint:
     """A Python set-point controller: engine on at a fixed request; done when the duty is."""
     name, control_dt_s = "setpoint", 1.0
-    decide = staticmethod(setpoint_decide)
 
     def __init__(self, p_W):
         self.p_W, self.calls = p_W, 0

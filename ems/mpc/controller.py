@@ -109,7 +109,6 @@ from ems.mpc.setpoints import (
     SP_TRAC_CAP,
     MpcParams,
     initial_setpoints,
-    mpc_decide,
 )
 from ems.rules.hybrid import BatteryPreferred
 from sim.control import NO_CAP_W
@@ -162,7 +161,6 @@ class MpcLog:
 class Mpc:
     """The receding-horizon controller for one vehicle and one reference (preview) of a duty."""
     name = "mpc"
-    decide = staticmethod(mpc_decide)
 
     def __init__(self, vehicle, demand, soc_plan=None, options: MpcOptions | None = None, *,
                  soc_plan_dt_s: float | None = None):

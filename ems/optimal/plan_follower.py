@@ -99,7 +99,6 @@ class PlanFollower:
     arrivals_s: np.ndarray = None
     soc_tau_s: float = 60.0      # SOC error -> power correction time constant
     name: str = "nlp"
-    decide = staticmethod(plan_decide)
 
     @classmethod
     def from_plan(cls, plan, vehicle, name="nlp", **options):

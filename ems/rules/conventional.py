@@ -51,7 +51,6 @@ class Conventional:
     """Diesel 744: load following with 15-minute idle shutdown."""
     idle_shutdown_s: float = 900.0  # paper, section V.B
     name: str = "conventional"
-    decide = staticmethod(conventional_decide)
 
     def parameters(self) -> ConventionalParams:
         return ConventionalParams(float(self.idle_shutdown_s))

@@ -142,7 +142,6 @@ register_decision(BatteryPreferredParams, battery_preferred_decide)
 class DieselPreferred(_Hybrid):
     idle_shutdown_s: float = 900.0   # the diesel's start-stop rule, kept for the smaller engine
     name: str = "diesel-preferred"
-    decide = staticmethod(diesel_preferred_decide)
 
     def parameters(self) -> DieselPreferredParams:
         return DieselPreferredParams(*(float(getattr(self, f)) for f in DieselPreferredParams._fields))
@@ -152,7 +151,6 @@ class DieselPreferred(_Hybrid):
 class BatteryPreferred(_Hybrid):
     soc_start: float = 0.50          # the engine starts below this SOC (paper)
     name: str = "battery-preferred"
-    decide = staticmethod(battery_preferred_decide)
 
     def parameters(self) -> BatteryPreferredParams:
         return BatteryPreferredParams(*(float(getattr(self, f)) for f in BatteryPreferredParams._fields))
