@@ -7,9 +7,9 @@ exit code 2 and no traceback (issue 8, "Case files").
   process with numpy and numba); one file of each kind also runs as a real ``python -m ems.cli``.
 * Property tests (hypothesis) make more: a shipped duty, vehicle, engine, trace or map with one field
   changed to a wrong type, a value out of its declared range (fields and ranges come from the schema
-  itself, ``sim.cases.vehicles.VEHICLE`` / ``ENGINE``, ``sim.cases.duties.DUTY``) or an unknown key must raise ``CaseError``
-  naming the file and that field; a valid change must still load; any corruption must give a load or a ``CaseError``, never
-  another exception.
+  itself, ``sim.cases.vehicles.VEHICLE`` / ``sim.cases.engines.ENGINE``, ``sim.cases.duties.DUTY``) or an unknown
+  key must raise ``CaseError`` naming the file and that field; a valid change must still load; any corruption
+  must give a load or a ``CaseError``, never another exception.
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 
 from ems.cli import main
 from sim.cases.duties import DUTY, load_duty
+from sim.cases.engines import ENGINE, load_engine, read_bsfc_map
 from sim.cases.errors import CaseError
 from sim.cases.schema import (
     Choice,
@@ -42,7 +43,7 @@ from sim.cases.schema import (
     leaves,
     show,
 )
-from sim.cases.vehicles import ENGINE, VEHICLE, load_engine, load_vehicle, read_bsfc_map
+from sim.cases.vehicles import VEHICLE, load_vehicle
 from tests.conftest import CASES, ROOT
 
 BAD = ROOT / "tests" / "bad_cases"

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from sim.cases.vehicles import read_bsfc_map
+from sim.cases.engines import read_bsfc_map
 from sim.components import battery, engine, generator, motor, vehicle
 from tests.conftest import CASES
 

@@ -45,8 +45,8 @@ from pathlib import Path
 
 import tomli_w
 
+from sim.cases.engines import ENGINE as ENGINE_SCHEMA
 from sim.cases.schema import Int, Num, Table
-from sim.cases.vehicles import ENGINE as ENGINE_SCHEMA
 from sim.cases.vehicles import VEHICLE, three_phase_power_W
 
 MASS_LIMIT_T = 74.0          # paper: the 744's nominal weight, 74 t (four axles: 18.5 t axle load)

@@ -1,8 +1,9 @@
 """The case-file schema machinery: declarative tables of typed, range-checked fields.
 
 A table is declared once as a list of fields, each with its key, unit, allowed range and default
-(``sim.cases.vehicles`` declares the vehicle and engine files, ``sim.cases.duties`` the duty files); ``Table.read``
-checks a parsed TOML table against it and returns a plain dict of the values in the file's units.
+(``sim.cases.vehicles`` declares the vehicle files, ``sim.cases.engines`` the engine files, ``sim.cases.duties``
+the duty files); ``Table.read`` checks a parsed TOML table against it and returns a plain dict of the values
+in the file's units.
 Every check that fails raises one ``CaseError`` naming the file, the dotted field (list items as
 ``move[3].dwell_s`` or ``track.grade[2][0]``) and the offending value. Unknown keys are errors (with
 the nearest known key suggested), so a typo cannot pass silently; so are numbers given as strings,
@@ -10,7 +11,8 @@ booleans given as numbers and floats given where the field counts something (``w
 
 Ranges are written as intervals: ``"(0, inf)"`` positive, ``"[0, inf)"`` non-negative, ``"(0, 1]"``
 an efficiency, ``"[0, 1]"`` a state of charge. The checks that relate fields to each other (a SOC
-window, a mass below another) stay in the loaders, next to the model they protect.
+window, a mass below another) stay in the loaders, next to the model they protect; ``below``, ``at_most``
+and ``at_least`` word their messages.
 
 File reading: ``read_toml`` and ``read_text_lines`` turn every way a file can fail to be read (missing,
 a folder, unreadable, not UTF-8, empty, not TOML) into a ``CaseError`` on the ``file`` field;
@@ -295,6 +297,24 @@ def leaves(table: Table, where=""):
             yield from leaves(f.table, f"{dotted}[*]")
         else:
             yield dotted, f
+
+
+# ---- checks between fields -------------------------------------------------------------------------
+
+def below(path, field, value, other_field, other_value, why=""):
+    """Cross-field check ``value < other_value``."""
+    if not value < other_value:
+        raise CaseError(path, field, f"must be below {other_field} ({other_value:g}){why}, got {show(value)}")
+
+
+def at_most(path, field, value, other_field, other_value, why=""):
+    if not value <= other_value:
+        raise CaseError(path, field, f"must not exceed {other_field} ({other_value:g}){why}, got {show(value)}")
+
+
+def at_least(path, field, value, other_field, other_value, why=""):
+    if not value >= other_value:
+        raise CaseError(path, field, f"must not be below {other_field} ({other_value:g}){why}, got {show(value)}")
 
 
 # ---- reading files --------------------------------------------------------------------------------

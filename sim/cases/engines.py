@@ -1,0 +1,328 @@
+"""Reading engine case files (TOML) and their BSFC maps (CSV) into ``sim.cases.params.EngineParams``, with
+the derived quantities: the fuel map scaled to the engine's rating with its idle row and zero-torque column,
+the friction model, and the engine's optimal operating line (Fig. 12; ``sim.cases.vehicles`` computes it once
+it knows the generator). The engine file's fields are declared once, below (``ENGINE``; ``sim.cases.schema``
+reads it), like the vehicle file's in ``sim.cases.vehicles``; the checks between fields follow in ``load_engine``.
+Every error names the file, the dotted field and the value; an engine's map file is named relative to the
+engine file, and a missing one is an error of that field.
+
+The BSFC map (``read_bsfc_map``): comment lines ``#``, a header ``rpm,maxtrq_Nm,<torques N m>``, one
+row per speed with the full-load torque and the BSFC [g/kWh] at each torque, ``nan`` above the
+full-load torque. Both axes increase strictly, the torques are positive (the zero-torque column is
+made from the idle fuel) and the last one reaches every row's full-load torque. The model reads
+every cell up to the full-load torque and the bilinear interpolation also the first cell above it, so
+every cell at or below the row's full-load torque must be a number, and a row's numbers must run
+without a hole (``nan``) from the first column to the row's last number; only the cells after that
+may be ``nan`` (they are filled with the last number, which is what the model reads above the limit). A BSFC below ``3600 / LHV [MJ/kg]`` g/kWh would mean a brake efficiency above 1
+and is rejected once the engine file gives the fuel's heating value. The map is scaled so that its
+last row is the engine's rated speed, so ``max_speed_rpm`` may not exceed ``rated_speed_rpm``: the
+model would read the map above its last row (no overspeed band is modelled).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from sim import xp_numpy
+from sim.backend import on
+from sim.cases.errors import CaseError
+from sim.cases.params import EngineParams, GeneratorParams
+from sim.cases.schema import (
+    ABSENT,
+    DEFAULTS,
+    NONNEGATIVE,
+    POSITIVE,
+    Int,
+    Num,
+    Table,
+    Text,
+    at_least,
+    at_most,
+    below,
+    csv_rows,
+    parse_number,
+    read_text,
+    read_toml,
+    referenced_file,
+    show,
+)
+from sim.units import J_PER_KWH, RADPS_PER_RPM, S_PER_H
+
+RPM = RADPS_PER_RPM
+
+
+class _FrictionOnly(NamedTuple):
+    """The friction fields of EngineParams, to evaluate eq. 3 before the engine object exists."""
+    displacement_m3: float
+    stroke_m: float
+    fmep_const_Pa: float
+    fmep_pmax_coeff: float
+    fmep_cm_Pa_per_mps: float
+    fmep_cm2_Pa_per_mps2: float
+    peak_pressure_Pa: float
+
+
+ENGINE = Table("", [
+    Text("name", nonempty=True),
+    Text("source", default=""),
+    Num("rated_power_kW", "kW", POSITIVE),
+    Num("rated_speed_rpm", "rpm", POSITIVE),
+    Num("idle_speed_rpm", "rpm", POSITIVE),
+    Num("max_speed_rpm", "rpm", POSITIVE),
+    Num("bore_mm", "mm", POSITIVE),
+    Num("stroke_mm", "mm", POSITIVE),
+    Int("cylinders"),
+    Num("boost_factor", "", "[1, inf)", why="peak pressure over the naturally aspirated one: 1 without a turbocharger"),
+    Num("inertia_kgm2", "kg m2", POSITIVE),
+    Num("idle_fuel_lph", "l/h", POSITIVE),
+    Num("mass_kg", "kg", POSITIVE, default=ABSENT),  # optional: dry + fill; ems.studies.sweep derives the loco's mass
+    Num("fuel_density_kg_per_l", "kg/l", "[0.6, 1.1]", default=0.835,
+        why="liquid fuels lie in it (diesel 0.82-0.845); 835 would be kg/m3"),
+    Num("fuel_lhv_MJ_per_kg", "MJ/kg", "[15, 50]", default=42.7,
+        why="liquid fuels lie in it (methanol 20, diesel 42.7); 42700 would be kJ/kg"),
+    Table("friction", [
+        Num("fmep_const_bar", "bar", NONNEGATIVE, default=0.25),
+        Num("fmep_per_peak_pressure", "", NONNEGATIVE, default=0.005),
+        Num("fmep_per_piston_speed_bar_s_per_m", "bar s/m", NONNEGATIVE, default=0.09),
+        Num("fmep_per_piston_speed2_bar_s2_per_m2", "bar s2/m2", NONNEGATIVE, default=0.0009),
+        Num("peak_pressure_naturally_aspirated_bar", "bar", POSITIVE, default=70.0),
+    ], default=DEFAULTS),
+    Table("fuel_map", [Text("file", nonempty=True), Text("source", default="")]),
+])
+
+
+# ---- the BSFC map ---------------------------------------------------------------------------------
+
+def read_bsfc_map(path, *, lhv_MJ_per_kg=None):
+    """The BSFC map CSV (format and checks: the module docstring). Returns (rpm [n], maxtrq [n],
+    torque [m], bsfc [n, m]). With ``lhv_MJ_per_kg`` a BSFC implying a brake efficiency above 1 is an
+    error too."""
+    path = Path(path)
+    rows = _map_records(path)
+    n0, header = rows[0]
+    torque = _torque_axis(path, n0, header)
+    if len(rows) < 3:
+        raise CaseError(path, "rows", f"need at least 2 speed rows for the interpolation, got {len(rows) - 1}")
+    rpm, maxtrq, bsfc = [], [], []
+    min_bsfc = None if lhv_MJ_per_kg is None else J_PER_KWH / 1e3 / lhv_MJ_per_kg
+    for n, row in rows[1:]:
+        r, mt, b = _map_row(path, n, row, header, torque, rpm[-1] if rpm else None)
+        _check_row_bsfc(path, n, row, header, torque, mt, b, min_bsfc, lhv_MJ_per_kg)
+        rpm.append(r)
+        maxtrq.append(mt)
+        bsfc.append(b)
+    return np.array(rpm), np.array(maxtrq), torque, np.array(bsfc)
+
+
+def _map_records(path):
+    """(line number, stripped cells) of every record of the map that is not a comment, the header first."""
+    text = read_text(path)
+    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise CaseError(path, "file", "has only comments: no header rpm,maxtrq_Nm,<torques>")
+    rows = []
+    for n, line in lines:
+        for _, cells in csv_rows(path, line, first_line=n):
+            rows.append((n, [c.strip() for c in cells]))
+    return rows
+
+
+def _torque_axis(path, n0, header):
+    """The header's torques [N m]: finite, positive, strictly increasing."""
+    if header[:2] != ["rpm", "maxtrq_Nm"] or len(header) < 4:
+        raise CaseError(path, f"line {n0}", "the header must be rpm,maxtrq_Nm,<at least 2 torques [N m]>, "
+                                            f"got {show(','.join(header))}")
+    torque = []
+    for h in header[2:]:
+        where = f"line {n0}.torque {h!r}"
+        try:
+            t = parse_number(h)
+        except ValueError:
+            raise CaseError(path, where, f"must be a torque [N m], got {h!r}") from None
+        if not (math.isfinite(t) and t > 0):
+            raise CaseError(path, where, "must be a finite torque > 0 N m (the zero-torque column is made "
+                                         f"from the idle fuel), got {h!r}")
+        if torque and not t > torque[-1]:
+            raise CaseError(path, where, f"the torque axis must increase strictly, got {h!r} after {torque[-1]:g}")
+        torque.append(t)
+    return np.array(torque)
+
+
+def _cell_names(header):
+    return ["rpm", "maxtrq_Nm"] + [f"bsfc[{h} Nm]" for h in header[2:]]
+
+
+def _map_row(path, n, row, header, torque, rpm_before):
+    """One speed row of the map, line ``n``: (rpm, full-load torque [N m], BSFC [g/kWh] per torque), its
+    speed above ``rpm_before`` (the row before's; None for the first) and its full-load torque on the map."""
+    if len(row) != len(header):
+        raise CaseError(path, f"line {n}", f"has {len(row)} values, the header has {len(header)}")
+    vals = []
+    for name, cell in zip(_cell_names(header), row):
+        try:
+            vals.append(parse_number(cell))
+        except ValueError:
+            raise CaseError(path, f"line {n}.{name}", f"is not a number: {cell!r}") from None
+    r, mt, b = vals[0], vals[1], np.array(vals[2:])
+    if not (math.isfinite(r) and r > 0):
+        raise CaseError(path, f"line {n}.rpm", f"must be a finite speed > 0 rpm, got {row[0]!r}")
+    if rpm_before is not None and not r > rpm_before:
+        raise CaseError(path, f"line {n}.rpm", f"the speed axis must increase strictly, got {row[0]!r} "
+                                               f"after {rpm_before:g}")
+    if not (math.isfinite(mt) and mt > 0):
+        raise CaseError(path, f"line {n}.maxtrq_Nm", f"must be a finite torque > 0 N m, got {row[1]!r}")
+    if mt > torque[-1] + 1e-9:  # 1e-9: the same rounding allowance as the full-load test below
+        raise CaseError(path, f"line {n}.maxtrq_Nm", f"must not exceed the map's last torque column "
+                                                     f"({torque[-1]:g} N m): the model reads the map up to "
+                                                     f"the full-load torque, got {row[1]!r}")
+    return r, mt, b
+
+
+def _check_row_bsfc(path, n, row, header, torque, mt, b, min_bsfc, lhv_MJ_per_kg):
+    """A row's BSFC cells: no hole up to its last number, a number at every torque up to the full-load one,
+    positive, and (with ``min_bsfc``) no brake efficiency above 1."""
+    names = _cell_names(header)
+    finite = np.isfinite(b)
+    last = int(np.nonzero(finite)[0][-1]) if finite.any() else -1
+    holes = np.nonzero(~finite[:max(last, 0) + 1])[0]
+    if len(holes):
+        j = int(holes[0])
+        raise CaseError(path, f"line {n}.{names[2 + j]}",
+                        f"is a hole: the model reads every cell up to the full-load torque ({row[1]} N m) and "
+                        f"the one above it; only cells after the row's last number may be nan, got {row[2 + j]!r}")
+    missing = np.nonzero((torque <= mt + 1e-9) & ~finite)[0]  # 1e-9: a column at the full-load torque
+    if len(missing):
+        j = int(missing[0])
+        raise CaseError(path, f"line {n}.{names[2 + j]}", f"is at or below the full-load torque ({row[1]} N m), "
+                                                          f"where the model reads it, got {row[2 + j]!r}")
+    for j in np.nonzero(b <= 0)[0]:
+        raise CaseError(path, f"line {n}.{names[2 + j]}", f"must be a BSFC > 0 g/kWh, got {row[2 + j]!r}")
+    if min_bsfc is not None:
+        for j in np.nonzero(b < min_bsfc)[0]:
+            raise CaseError(path, f"line {n}.{names[2 + j]}",
+                            f"must be >= {min_bsfc:.1f} g/kWh (3600 / {lhv_MJ_per_kg:g} MJ/kg, a brake efficiency "
+                            f"of 1 with the engine's fuel_lhv_MJ_per_kg), got {row[2 + j]!r}")
+
+
+# ---- the fuel map and the operating line ------------------------------------------------------------
+
+def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle_rpm, idle_fuel_kgps,
+                   friction_power_W):
+    """Fuel-rate table [kg/s] on (speed [rad/s], torque [N m]) from a BSFC map scaled in speed and torque.
+
+    * BSFC shape kept; torques and speeds multiplied by the scales (a rating of another power/speed);
+    * cells above the full-load torque are filled with the BSFC of the last valid cell of the row
+      (the engine never runs there: the torque limit comes first; the fill only keeps the bilinear
+      interpolation at the limit free of holes);
+    * a row at idle speed if the map starts above it: the lowest row's BSFC held (fuel rate in
+      proportion to speed);
+    * a zero-torque column (no-load fuel): Willans' model, the fuel that overcomes friction,
+      proportional to the friction power ``friction_power_W(omega)`` and equal to ``idle_fuel_kgps``
+      at idle speed. (Extrapolating the part-load map to zero torque instead gives a no-load fuel
+      almost flat in speed, which makes high speeds look cheapest at low power; the map's part load
+      is itself an estimate.) It is kept below the map's first column so that fuel rises with torque.
+    """
+    speed = rpm * speed_scale
+    trq = torque * torque_scale
+    mt = maxtrq * torque_scale
+    b = bsfc.copy()
+    for i in range(b.shape[0]):
+        valid = np.where(np.isfinite(b[i]))[0]
+        b[i, valid[-1] + 1:] = b[i, valid[-1]]
+    if idle_rpm < speed[0] - 1e-9:
+        speed = np.concatenate([[idle_rpm], speed])
+        b = np.vstack([b[0], b])
+        mt = np.concatenate([[mt[0]], mt])
+    omega = speed * RPM
+    rate = b * 1e-3 / J_PER_KWH * trq[None, :] * omega[:, None]  # g/kWh * W -> kg/s
+    pf = friction_power_W(omega)
+    zero = idle_fuel_kgps * pf / np.interp(idle_rpm * RPM, omega, pf)
+    zero = np.minimum(zero, 0.9 * rate[:, 0])
+    table = np.hstack([zero[:, None], rate])
+    return omega, np.concatenate([[0.0], trq]), table, omega.copy(), mt
+
+
+def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed=300):
+    """Fig. 12: for each generator electric output, the engine speed of least fuel flow [rad/s], found on
+    the fuel map through the generator's inverted map (the generator set at each speed of a grid,
+    ``sim.components.genset.genset_at_speed``); made non-decreasing in power so that a ramped power demand
+    gives a monotone speed demand. Evaluated with the numpy backend of the same equations."""
+    from sim.components import engine as eng_eq
+    from sim.components import generator as gen_eq
+    from sim.components import genset as genset_eq
+    at_speed = on(genset_eq.genset_at_speed, xp_numpy)
+    maxtrq = on(eng_eq.max_torque_Nm, xp_numpy)
+    gen_power = on(gen_eq.electric_power_W, xp_numpy)
+    w = np.linspace(eng.idle_speed_radps, eng.max_speed_radps, n_speed)
+    p_max = float(np.max(gen_power(w, maxtrq(w, eng), gen)))
+    powers = np.linspace(0.0, p_max, n_power)
+    speeds = np.empty(n_power)
+    for k, p_el in enumerate(powers):
+        fuel, m, m_max = at_speed(w, np.full_like(w, p_el), eng, gen)
+        feasible = (m <= m_max + 1e-9) & np.isclose(gen_power(w, m, gen), p_el, rtol=1e-9, atol=1e-3)
+        if not np.any(feasible):
+            speeds[k] = eng.max_speed_radps
+            continue
+        rate = np.where(feasible, fuel, np.inf)
+        speeds[k] = w[int(np.argmin(rate))]
+    return powers, np.maximum.accumulate(speeds)
+
+
+# ---- the engine file ----------------------------------------------------------------------------------
+
+def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
+    """An engine file (schema ``ENGINE``) and its BSFC map. Returns (name, EngineParams); the operating
+    line is left to ``load_vehicle`` (it needs the generator)."""
+    path = Path(path)
+    e = ENGINE.read(path, "", read_toml(path))
+    name = e["name"]
+    rated_W = e["rated_power_kW"] * 1e3
+    rated_w = e["rated_speed_rpm"] * RPM
+    idle_w = e["idle_speed_rpm"] * RPM
+    max_w = e["max_speed_rpm"] * RPM
+    below(path, "idle_speed_rpm", e["idle_speed_rpm"], "rated_speed_rpm", e["rated_speed_rpm"])
+    at_least(path, "max_speed_rpm", e["max_speed_rpm"], "rated_speed_rpm", e["rated_speed_rpm"])
+    at_most(path, "max_speed_rpm", e["max_speed_rpm"], "rated_speed_rpm", e["rated_speed_rpm"],
+             ": the fuel map is scaled to end at the rated speed and the model would read above it")
+    bore = e["bore_mm"] * 1e-3
+    stroke = e["stroke_mm"] * 1e-3
+    cyl = float(e["cylinders"])
+    boost = e["boost_factor"]
+    inertia = e["inertia_kgm2"]
+    idle_fuel = e["idle_fuel_lph"]
+    density = e["fuel_density_kg_per_l"] * 1000.0
+    lhv = e["fuel_lhv_MJ_per_kg"] * 1e6
+    fr = e["friction"]
+    c0 = fr["fmep_const_bar"] * 1e5
+    c1 = fr["fmep_per_peak_pressure"]
+    c2 = fr["fmep_per_piston_speed_bar_s_per_m"] * 1e5
+    c3 = fr["fmep_per_piston_speed2_bar_s2_per_m2"] * 1e5
+    pmax_na = fr["peak_pressure_naturally_aspirated_bar"] * 1e5
+    map_file = referenced_file(path, "fuel_map.file", e["fuel_map"]["file"])
+    rpm, maxtrq, torque, bsfc = read_bsfc_map(map_file, lhv_MJ_per_kg=e["fuel_lhv_MJ_per_kg"])
+    speed_scale = (rated_w / RPM) / rpm[-1]
+    torque_scale = rated_W / (maxtrq[-1] * rated_w)
+    displacement = cyl * math.pi / 4.0 * bore * bore * stroke
+    friction = dict(displacement_m3=displacement, stroke_m=stroke, fmep_const_Pa=c0, fmep_pmax_coeff=c1,
+                    fmep_cm_Pa_per_mps=c2, fmep_cm2_Pa_per_mps2=c3, peak_pressure_Pa=boost * pmax_na)
+
+    def friction_power_W(w):
+        from sim.components import engine as eng_eq
+        return on(eng_eq.friction_torque_Nm, xp_numpy)(w, _FrictionOnly(**friction)) * w
+
+    omega, trq, table, mt_w, mt = build_fuel_map(
+        rpm, maxtrq, torque, bsfc, speed_scale=speed_scale, torque_scale=torque_scale, idle_rpm=idle_w / RPM,
+        idle_fuel_kgps=idle_fuel * density / 1000.0 / S_PER_H, friction_power_W=friction_power_W)
+    return name, EngineParams(
+        rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
+        inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,
+        displacement_m3=displacement, stroke_m=stroke, fmep_const_Pa=c0, fmep_pmax_coeff=c1,
+        fmep_cm_Pa_per_mps=c2, fmep_cm2_Pa_per_mps2=c3, peak_pressure_Pa=boost * pmax_na,
+        fuel_speed_radps=omega, fuel_torque_Nm=trq, fuel_rate_kgps=table,
+        oline_power_W=np.array([0.0, 1.0]), oline_speed_radps=np.array([idle_w, idle_w]),
+        ramp_up_Wps=ramp_up_Wps, ramp_down_Wps=ramp_down_Wps, fuel_lhv_Jpkg=lhv, fuel_density_kgpm3=density)
+
