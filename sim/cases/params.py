@@ -2,7 +2,7 @@
 
 NamedTuples of floats and numpy arrays pass unchanged into compiled (numba) code and into the
 CasADi-traced equations, so one parameter object serves every backend. They are built from case
-files by ``sim.cases.vehicles``; nothing here reads files.
+files by ``sim.cases.vehicles`` and ``sim.cases.engines``; nothing here reads files.
 """
 from __future__ import annotations
 

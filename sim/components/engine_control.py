@@ -2,7 +2,7 @@
 line (and the speed it asks for: that speed within the engine's range), torque demand, on/off.
 
 The operating line (Fig. 12) maps mechanical power to the engine speed of least fuel flow; it is
-computed from the fuel map when the case is loaded (``sim.cases.vehicles.operating_line``).
+computed from the fuel map when the case is loaded (``sim.cases.engines.operating_line``).
 """
 from sim import xp_numba as xp
 from sim.backend import equation
