@@ -9,12 +9,11 @@ import pytest
 
 from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
+from ems.optimal.jit import JIT_FUNCTIONS, compiler_available
 from ems.optimal.nlp import (
-    JIT_FUNCTIONS,
     NlpError,
     NlpOptions,
     SplitProblem,
-    _compiler_available,
     optimize,
     start_fuel_kg,
 )
@@ -92,7 +91,7 @@ def _small_demand():
                   v_mps=np.ones(n), duration_s=n * dt, reference={})
 
 
-@pytest.mark.skipif(not _compiler_available(), reason="no C compiler for the JIT")
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler for the JIT")
 def test_jit_builds_outside_the_working_folder(hybrid744, tmp_path, monkeypatch):
     """The compiled NLP's sources and libraries live in a temporary folder of their own, gone with the
     problem, and nothing is written into the working folder, while solving or after; the plan is the one

@@ -34,14 +34,14 @@ Engine on/off (discrete), in three honest steps
    term ``REG sum(P_k^2)`` (100 kW units) selects among the many placements of the engine's energy that
    cost the same to within the battery's small losses; it moves the relaxed fuel by about 0.01 % and
    cuts IPOPT's iterations several-fold.
-2. **Rounding.** The relaxed engine energy is turned into on-intervals at the best point (least fuel per
-   DC kWh, ``sim.components.genset``): sum-up rounding (Sager, Bock, Diehl, Math. Program. 133 (2012) 1-23) of
-   ``min(P_k / P_best, 1)`` in blocks of ``round_min_on_s`` (default 30 s; the user's ``min_on_s`` if
-   longer), which keeps the running integrals of relaxed and rounded energy within half a block of each
-   other. Blocks rather than single intervals, because every start costs the engine's ramp and speed-up,
-   which the interval model does not see (the replay does: about 7 g per start for the C15). A minimum
-   off-time delays the next block; off-gaps whose idling would cost less than the optional start cost are
-   bridged; intervals the battery alone cannot serve are forced on.
+2. **Rounding** (``ems.optimal.rounding``). The relaxed engine energy is turned into on-intervals at the best
+   point (least fuel per DC kWh, ``sim.components.genset``): sum-up rounding (Sager, Bock, Diehl, Math.
+   Program. 133 (2012) 1-23) of ``min(P_k / P_best, 1)`` in blocks of ``round_min_on_s`` (default 30 s; the
+   user's ``min_on_s`` if longer), which keeps the running integrals of relaxed and rounded energy within half
+   a block of each other. Blocks rather than single intervals, because every start costs the engine's ramp and
+   speed-up, which the interval model does not see (the replay does: about 7 g per start for the C15). A
+   minimum off-time delays the next block; off-gaps whose idling would cost less than the optional start cost
+   are bridged; intervals the battery alone cannot serve are forced on.
 3. **Re-solve** with that sequence fixed. While on, the power stays where the envelope is the fuel curve
    (``P_k >= p_convex_W``) except in the ramp after a start, and below ``p_max_share`` (97 %) of the
    maximum, whose last few kW cost a quarter more fuel per kWh. If that cannot meet the duty, or needs a
@@ -64,9 +64,6 @@ demand above both sources) or a failure raises ``NlpError`` with the status.
 """
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 
@@ -75,6 +72,8 @@ import numpy as np
 
 from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
+from ems.optimal.jit import compiled_functions, compiler_available
+from ems.optimal.rounding import bridge_short_gaps, sum_up_rounding
 from sim.components.genset import best_charging_power_W
 from sim.units import J_PER_KWH
 
@@ -85,8 +84,6 @@ REG = 1e-3        # tie-breaking regularisation REG * sum(q^2), see the module d
 UNSERVED_KG_PER_J = 10.0 / J_PER_KWH  # penalty on traction demand not served: 10 kg of fuel per kWh, 50x its cost
 UNSERVED_TOL_J = 3.6e5           # more unserved than 0.1 kWh: the plan cannot drive the duty
 GOOD = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-# the functions IPOPT's interface builds from the problem and calls; compiled one by one when ``jit``
-JIT_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 
 
 class NlpError(RuntimeError):
@@ -107,7 +104,7 @@ class NlpOptions:
     p_max_share: float = 0.97        # plans stay below this share of the generator set's maximum power
     max_iter: int = 1000
     tol: float = 1e-6
-    jit: bool | None = None          # compile the NLP's functions (None: if a C compiler is found)
+    jit: bool | None = None          # compile the NLP's functions (``ems.optimal.jit``; None: if a C compiler is found)
 
 
 @dataclass
@@ -150,10 +147,6 @@ def _explain(status):
     }.get(status, "no usable solution")
 
 
-def _compiler_available() -> bool:
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
-
-
 class SplitProblem:
     """The NLP of one duty, built once; solved relaxed (``theta = 1``) or with a fixed on/off sequence
     ``u`` (``theta = 0``), both as parameters of the same CasADi problem."""
@@ -161,21 +154,27 @@ class SplitProblem:
     def __init__(self, vehicle, demand: Demand, opts: NlpOptions, functions=None):
         """``functions``: the plant's CasADi functions (default ``plant_functions(vehicle, dt)``; a test may
         pass others, e.g. an analytic fuel curve)."""
-        bat, eng = vehicle.battery, vehicle.engine
+        bat = vehicle.battery
         if not bat.present:
             raise ValueError(f"vehicle {vehicle.name!r} has no battery: there is no split to optimise")
         self.vehicle, self.demand, self.opts = vehicle, demand, opts
-        n, dt = demand.n, demand.dt_s
         t0 = time.perf_counter()
-        f = self.f = functions if functions is not None else plant_functions(vehicle, dt)
-        self.n = n
+        self.f = functions if functions is not None else plant_functions(vehicle, demand.dt_s)
+        self.n = demand.n
         self.soc0 = bat.soc_initial
         self.soc_end = bat.soc_initial if opts.soc_end is None else opts.soc_end
         if not bat.soc_min <= self.soc_end <= bat.soc_max:
             raise ValueError(f"terminal SOC {self.soc_end:g} outside the battery's window "
                              f"[{bat.soc_min:g}, {bat.soc_max:g}]")
         self.c_j = bat.capacity_J
+        self.solver = self._make_solver(self._formulate())
+        self._set_bounds()
+        self.build_s = time.perf_counter() - t0
 
+    def _formulate(self):
+        """The NLP's expressions (module docstring): returns {x, p, f, g} and sets ``outputs``, the function
+        of the solution that ``unpack`` reads."""
+        f, n, dt, demand = self.f, self.n, self.demand.dt_s, self.demand
         q = ca.MX.sym("q", n)          # generator set's DC power / P_SCALE
         r = ca.MX.sym("r", n)          # resistor / P_SCALE
         e = ca.MX.sym("e", n)          # traction demand the sources cannot serve / P_SCALE (penalised)
@@ -183,7 +182,7 @@ class SplitProblem:
         u_par = ca.MX.sym("u", n)      # fixed on/off sequence
         theta = ca.MX.sym("theta")     # 1: relaxed, 0: fixed sequence
         p = q * P_SCALE_W
-        self.p_max = opts.p_max_share * f.p_max_W
+        self.p_max = self.opts.p_max_share * f.p_max_W
         u = theta * p / self.p_max + (1.0 - theta) * u_par
         f0 = float(f.fuel_convex(0.0))
         fuel = u * f0 + (f.fuel_convex.map(n)(p.T).T - f0)
@@ -204,30 +203,32 @@ class SplitProblem:
         obj = F_SCALE * (ca.sum1(fuel) + UNSERVED_KG_PER_J * P_SCALE_W * ca.sum1(e)) * dt + REG * ca.sumsqr(q)
         self.outputs = ca.Function("outputs", [x, par], [p, p_batt, r * P_SCALE_W, p_aux, soc, ca.sum1(fuel) * dt,
                                                          e * P_SCALE_W])
-        jit = _compiler_available() if opts.jit is None else opts.jit
+        return {"x": x, "p": par, "f": obj, "g": g}
+
+    def _make_solver(self, nlp):
+        """IPOPT (MUMPS) on the problem ``nlp``, its functions compiled if ``opts.jit`` (None: if a C compiler
+        is found)."""
+        opts = self.opts
+        jit = compiler_available() if opts.jit is None else opts.jit
         ipopt = {"linear_solver": "mumps", "tol": opts.tol, "acceptable_tol": 1e-4, "max_iter": opts.max_iter,
                  "print_level": 0, "sb": "yes"}
         solver_opts = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-        self._jit_dir = None
+        self._jit_dir = None   # the compiled libraries' folder: goes with ``release`` or with this object
         if jit:
-            # Generated C compiled to shared libraries, all in a temporary folder of this problem's own. Not the
-            # solver's own "jit" option: casadi writes that one's source into the working folder, whatever
-            # "directory" says. Each function IPOPT calls is compiled on its own (casadi's per-function jit,
-            # through the factory's "final_options"), which honours the folder. casadi cleans nothing up
-            # (it would warn if the folder went first); the folder goes with ``release`` or with this object.
-            self._jit_dir = tempfile.TemporaryDirectory(prefix="ems-nlp-jit-", ignore_cleanup_errors=True)
-            compiled = {"jit": True, "compiler": "shell", "jit_cleanup": False, "jit_name": "ems_nlp_split",
-                        "jit_temp_suffix": True,
-                        "jit_options": {"flags": ["-O1"], "verbose": False, "cleanup": False,
-                                        "directory": self._jit_dir.name + os.sep}}
-            solver_opts["specific_options"] = {name: {"final_options": compiled} for name in JIT_FUNCTIONS}
-        self.solver = ca.nlpsol("split", "ipopt", {"x": x, "p": par, "f": obj, "g": g}, solver_opts)
+            solver_opts["specific_options"], self._jit_dir = compiled_functions("ems_nlp_split")
+        return ca.nlpsol("split", "ipopt", nlp, solver_opts)
+
+    def _set_bounds(self):
+        """The constraints' bounds (SOC dynamics, battery limits, ramps) and the variables' (resistor, unserved
+        demand, stored energy with its start and end fixed, the engine's power)."""
+        bat, eng, demand, f, n = self.vehicle.battery, self.vehicle.engine, self.demand, self.f, self.n
+        dt = demand.dt_s
         inf, one, zero = np.inf, np.ones(n), np.zeros(n)
         up, down = eng.ramp_up_Wps * dt / P_SCALE_W, eng.ramp_down_Wps * dt / P_SCALE_W
         self.up_W = eng.ramp_up_Wps * dt
         self.lbg = np.concatenate([zero, -inf * one, -inf * one, -down * one])
         self.ubg = np.concatenate([zero, zero, zero, up * one])
-        self.r_max = (vehicle.brakes.resistor_max_W + np.maximum(-demand.p_trac_W, 0.0)) / P_SCALE_W
+        self.r_max = (self.vehicle.brakes.resistor_max_W + np.maximum(-demand.p_trac_W, 0.0)) / P_SCALE_W
         self.e_max = np.maximum(demand.p_trac_W, 0.0) / P_SCALE_W
         z_lb = np.full(n + 1, (bat.soc_min - self.soc0) * self.c_j / E_SCALE_J)
         z_ub = np.full(n + 1, (bat.soc_max - self.soc0) * self.c_j / E_SCALE_J)
@@ -238,7 +239,6 @@ class SplitProblem:
         p_dis_full = float(f.battery(bat.soc_max - 0.05, 0.0)[3])
         peak = demand.p_trac_W + demand.p_aux_base_W > p_dis_full + self.p_max
         self.q_max = np.where(peak, f.p_max_W, self.p_max) / P_SCALE_W
-        self.build_s = time.perf_counter() - t0
 
     def release(self):
         """Free the solver and remove its compiled libraries and their generated sources."""
@@ -317,31 +317,6 @@ class SplitProblem:
         return lb
 
 
-def sum_up_rounding(w_relaxed, dt_s, *, block_s=0.0, min_off_s=0.0, must_on=None):
-    """Sum-up rounding of a relaxed sequence in [0, 1] in blocks: when the running integral of the relaxed
-    sequence exceeds that of the rounded one by half a block, a block of ``block_s`` (at least one interval)
-    is switched on, so the two integrals stay within half a block of each other; a block is started no
-    sooner than ``min_off_s`` after the last one ended; ``must_on`` intervals are on regardless."""
-    n = len(w_relaxed)
-    must_on = np.zeros(n, dtype=bool) if must_on is None else np.asarray(must_on, dtype=bool)
-    kb = max(1, int(np.ceil(block_s / dt_s - 1e-9)))
-    k_off = int(np.ceil(min_off_s / dt_s - 1e-9))
-    w = np.zeros(n)
-    acc, left, off = 0.0, 0, k_off
-    for k in range(n):
-        acc += w_relaxed[k]
-        if left == 0 and acc >= 0.5 * kb and off >= k_off:
-            left = kb
-        if left > 0 or must_on[k]:
-            w[k] = 1.0
-            acc -= 1.0
-            left = max(left - 1, 0)
-            off = 0
-        else:
-            off += 1
-    return w
-
-
 def start_fuel_kg(vehicle) -> float:
     """Fuel of one start's transient, which the interval model does not carry: the engine and generator
     rotor's kinetic energy from idle to the best point's speed (eq. 1 integrated), supplied at the
@@ -352,20 +327,6 @@ def start_fuel_kg(vehicle) -> float:
     w, mdot = pt.speed_radps[0], pt.fuel_kgps[0]
     efficiency = pt.p_mech_W[0] / (mdot * eng.fuel_lhv_Jpkg)
     return 0.5 * eng.inertia_kgm2 * (w * w - eng.idle_speed_radps ** 2) / (efficiency * eng.fuel_lhv_Jpkg)
-
-
-def bridge_short_gaps(on, dt_s, start_cost_kg, idle_fuel_kgps):
-    """Keep the engine on through off-gaps whose idling costs less fuel than a start."""
-    if start_cost_kg <= 0.0:
-        return on
-    on = on.copy()
-    k_max = int(start_cost_kg / max(idle_fuel_kgps * dt_s, 1e-12))
-    idx = np.flatnonzero(np.diff(on) != 0) + 1
-    edges = np.concatenate([[0], idx, [len(on)]])
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        if on[a] == 0 and a > 0 and b < len(on) and b - a <= k_max:
-            on[a:b] = 1.0
-    return on
 
 
 def optimize(vehicle, demand: Demand, opts: NlpOptions | None = None) -> Plan:
