@@ -209,61 +209,18 @@ class HorizonQp:
         braking peak that the mean hides), ``committed[k]``: the engine must run in interval ``k``, and the
         offline optimum's SOC at the horizon's end. Returns the solution or its status."""
         t0 = time.perf_counter()
-        m, h, n = self.model, self.h, self.n
-        fm = m.free
-        kappa = m.capacity_MJ
         d = (p_trac_W + p_aux_W) / P_S
-        c_fix = np.where(committed, m.fan_on_W / P_S, 0.0)
-        a = np.empty((n, NV))
-        a[:, IG1] = -1.0 + m.fan_per_W + np.where(committed, 0.0, m.fan_on_W / m.p_best_W)
-        a[:, IG2] = -1.0 + m.fan_per_W
-        a[:, IR] = 1.0
-        a[:, IE] = -1.0
+        c_fix = np.where(committed, self.model.fan_on_W / P_S, 0.0)
+        a = self._battery_coefficients(committed)
         if x_warm is None:
             x_warm = np.zeros(self.nx)
-        xb = x_warm[:-1].reshape(n, NV)
-        b_bar = d + c_fix + np.sum(a * xb, axis=1)
-        out = self.rollout(soc0, b_bar * P_S, h)
-        f_next, f_s, f_p, f_pp, p_dis, p_ch = (np.asarray(v).ravel() for v in out)
-        s_bar = np.concatenate([[soc0], f_next[:-1]])
-        beta = kappa * f_p * P_S
-        # z_{k+1} = Fs_k z_k + beta_k a.x_k + c_k, condensed to z_N = sum_k phi_k (beta_k a.x_k + c_k)
-        c_k = kappa * (f_next - soc0) - f_s * kappa * (s_bar - soc0) + beta * (d + c_fix - b_bar)
-        phi = np.concatenate([np.cumprod(f_s[:0:-1])[::-1], [1.0]])
-        v = (phi * beta)[:, None] * a
-        eq_data = np.concatenate([-v.ravel(), [1.0]])
-        const = np.array([float(np.sum(phi * c_k))])
+        b_bar, eq_data, const, f_pp, p_dis, p_ch = self._linearise(soc0, d, c_fix, a, x_warm)
         in_data = np.concatenate([a[:, j] for j in range(NV)] + [-a[:, j] for j in range(NV)])
-        g_rhs = np.empty(2 * n)
+        g_rhs = np.empty(2 * self.n)
         g_rhs[0::2] = p_dis / P_S - d - c_fix
         g_rhs[1::2] = (p_ch + need_lo_W) / P_S + c_fix
-        # cost: fuel, the loss's curvature, tie-breaking, unserved demand; terminal price and tracking
-        mu = np.maximum(-m.price_gpMJ * kappa * f_pp * P_S * P_S, 0.0)
-        c_lin = d + c_fix - b_bar
-        hess = mu[:, None, None] * a[:, :, None] * a[:, None, :]
-        hess[:, IG1, IG1] += REG * h
-        hess[:, IG1, IG2] += REG * h
-        hess[:, IG2, IG1] += REG * h
-        hess[:, IG2, IG2] += REG * h + G_PER_KG * h * fm.curv2_kgpJ2 * P_S * P_S
-        q = np.zeros((n, NV))
-        q[:, IG1] = G_PER_KG * h * fm.slope1_kgpJ * P_S
-        q[:, IG2] = G_PER_KG * h * fm.slope2_kgpJ * P_S
-        q[:, IR] = RESISTOR_G_PER_J * G_PER_KG * h * P_S
-        q[:, IE] = UNSERVED_G_PER_J * h * P_S
-        q += (mu * c_lin)[:, None] * a
-        z_ref = kappa * (soc_ref_end - soc0)
-        q = np.concatenate([q.ravel(), [-m.price_gpMJ - self.w * z_ref]])
-        # bounds; a committed engine runs at the best point or above, unless the battery cannot take that
-        lb = np.zeros((n, NV))
-        ub = np.empty((n, NV))
-        ub[:, IG1] = fm.knee_W / P_S
-        ub[:, IG2] = (m.p_max_W - fm.knee_W) / P_S
-        ub[:, IR] = (m.resistor_max_W + np.maximum(-need_lo_W, 0.0)) / P_S
-        ub[:, IE] = np.maximum(p_trac_W, 0.0) / P_S
-        lb[:, IG1] = np.where(committed, np.clip(((p_ch + need_lo_W) / P_S + c_fix) / -a[:, IG1], 0.0, ub[:, IG1]),
-                              0.0)
-        lb = np.concatenate([lb.ravel(), [kappa * (m.soc_min - soc0)]])
-        ub = np.concatenate([ub.ravel(), [kappa * (m.soc_max - soc0)]])
+        hess, q = self._cost(soc0, soc_ref_end, a, d + c_fix - b_bar, f_pp)
+        lb, ub = self._bounds(soc0, p_trac_W, need_lo_W, committed, a, c_fix, p_ch)
         problem = qpsolvers.Problem(
             _matrix(self._hess, np.concatenate([hess.ravel(), [self.w]])), q,
             _matrix(self._in, in_data), g_rhs, _matrix(self._eq, eq_data), const, lb, ub)
@@ -274,12 +231,81 @@ class HorizonQp:
                                           eps_abs=self.eps, eps_rel=self.eps, max_iter=self.max_iter, polish=True,
                                           verbose=False)
         t2 = time.perf_counter()
+        return self._solution(sol, committed, p_dis, 1e3 * (t1 - t0), 1e3 * (t2 - t1))
+
+    def _battery_coefficients(self, committed):
+        """The battery's power per unit of each variable, interval by interval [n, NV] (a free engine's
+        ``g1`` also carries its share of the cooling fan's base power)."""
+        m = self.model
+        a = np.empty((self.n, NV))
+        a[:, IG1] = -1.0 + m.fan_per_W + np.where(committed, 0.0, m.fan_on_W / m.p_best_W)
+        a[:, IG2] = -1.0 + m.fan_per_W
+        a[:, IR] = 1.0
+        a[:, IE] = -1.0
+        return a
+
+    def _linearise(self, soc0, d, c_fix, a, x_warm):
+        """The SOC rolled out along the warm start's battery powers ``b_bar`` and the dynamics condensed to
+        the one equality on ``z_N``: returns (b_bar, the equality's data and constant, the loss curvature
+        ``F_PP`` and the discharge and charge limits at the predicted SOC)."""
+        kappa = self.model.capacity_MJ
+        xb = x_warm[:-1].reshape(self.n, NV)
+        b_bar = d + c_fix + np.sum(a * xb, axis=1)
+        out = self.rollout(soc0, b_bar * P_S, self.h)
+        f_next, f_s, f_p, f_pp, p_dis, p_ch = (np.asarray(v).ravel() for v in out)
+        s_bar = np.concatenate([[soc0], f_next[:-1]])
+        beta = kappa * f_p * P_S
+        # z_{k+1} = Fs_k z_k + beta_k a.x_k + c_k, condensed to z_N = sum_k phi_k (beta_k a.x_k + c_k)
+        c_k = kappa * (f_next - soc0) - f_s * kappa * (s_bar - soc0) + beta * (d + c_fix - b_bar)
+        phi = np.concatenate([np.cumprod(f_s[:0:-1])[::-1], [1.0]])
+        v = (phi * beta)[:, None] * a
+        eq_data = np.concatenate([-v.ravel(), [1.0]])
+        const = np.array([float(np.sum(phi * c_k))])
+        return b_bar, eq_data, const, f_pp, p_dis, p_ch
+
+    def _cost(self, soc0, soc_ref_end, a, c_lin, f_pp):
+        """Hessian blocks [n, NV, NV] and linear term: fuel, the loss's curvature, tie-breaking, unserved
+        demand; terminal price and tracking."""
+        m, h = self.model, self.h
+        fm, kappa = m.free, m.capacity_MJ
+        mu = np.maximum(-m.price_gpMJ * kappa * f_pp * P_S * P_S, 0.0)
+        hess = mu[:, None, None] * a[:, :, None] * a[:, None, :]
+        hess[:, IG1, IG1] += REG * h
+        hess[:, IG1, IG2] += REG * h
+        hess[:, IG2, IG1] += REG * h
+        hess[:, IG2, IG2] += REG * h + G_PER_KG * h * fm.curv2_kgpJ2 * P_S * P_S
+        q = np.zeros((self.n, NV))
+        q[:, IG1] = G_PER_KG * h * fm.slope1_kgpJ * P_S
+        q[:, IG2] = G_PER_KG * h * fm.slope2_kgpJ * P_S
+        q[:, IR] = RESISTOR_G_PER_J * G_PER_KG * h * P_S
+        q[:, IE] = UNSERVED_G_PER_J * h * P_S
+        q += (mu * c_lin)[:, None] * a
+        z_ref = kappa * (soc_ref_end - soc0)
+        return hess, np.concatenate([q.ravel(), [-m.price_gpMJ - self.w * z_ref]])
+
+    def _bounds(self, soc0, p_trac_W, need_lo_W, committed, a, c_fix, p_ch):
+        """Variable bounds; a committed engine runs at the best point or above, unless the battery cannot
+        take that."""
+        m, n = self.model, self.n
+        fm, kappa = m.free, m.capacity_MJ
+        lb = np.zeros((n, NV))
+        ub = np.empty((n, NV))
+        ub[:, IG1] = fm.knee_W / P_S
+        ub[:, IG2] = (m.p_max_W - fm.knee_W) / P_S
+        ub[:, IR] = (m.resistor_max_W + np.maximum(-need_lo_W, 0.0)) / P_S
+        ub[:, IE] = np.maximum(p_trac_W, 0.0) / P_S
+        lb[:, IG1] = np.where(committed, np.clip(((p_ch + need_lo_W) / P_S + c_fix) / -a[:, IG1], 0.0, ub[:, IG1]),
+                              0.0)
+        lb = np.concatenate([lb.ravel(), [kappa * (m.soc_min - soc0)]])
+        ub = np.concatenate([ub.ravel(), [kappa * (m.soc_max - soc0)]])
+        return lb, ub
+
+    def _solution(self, sol, committed, p_dis, build_ms, solve_ms) -> QpSolution:
         info = sol.extras.get("info") if sol.extras else None
         status = str(info.status) if info is not None else "unknown"
-        build_ms, solve_ms = 1e3 * (t1 - t0), 1e3 * (t2 - t1)
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
             return QpSolution(status, False, None, None, None, None, None, p_dis, build_ms, solve_ms)
-        x = sol.x[:-1].reshape(n, NV)
-        share = np.where(committed, 1.0, np.minimum((x[:, IG1] + x[:, IG2]) * P_S / m.p_best_W, 1.0))
+        x = sol.x[:-1].reshape(self.n, NV)
+        share = np.where(committed, 1.0, np.minimum((x[:, IG1] + x[:, IG2]) * P_S / self.model.p_best_W, 1.0))
         return QpSolution(status, True, sol.x, (x[:, IG1] + x[:, IG2]) * P_S, share, x[:, IR] * P_S,
                           x[:, IE] * P_S, p_dis, build_ms, solve_ms)
