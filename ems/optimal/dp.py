@@ -127,77 +127,97 @@ def fuel_at_start_soc_kg(vehicle, summary: dict) -> float:
 
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     """Backward recursion, then the forward pass from the exact start SOC."""
-    from ems.optimal.nlp import start_fuel_kg
     opts = opts or DpOptions()
-    bat = vehicle.battery
-    if not bat.present:
+    if not vehicle.battery.present:
         raise DpError("input", f"vehicle {vehicle.name!r} has no battery: there is no split to optimise")
     t0 = time.perf_counter()
-    dt, n = demand.dt_s, demand.n
-    current = on(bat_eq.current_A, xp_numpy)
-    soc_after = on(bat_eq.soc_after, xp_numpy)
-    limits = on(bat_eq.power_limits_W, xp_numpy)
-    grid = np.linspace(bat.soc_min, bat.soc_max, opts.soc_points)
-    p_dis, p_ch = limits(grid, dt, bat)
-    p_c, fuel_c, fan_c = _controls(vehicle, opts.levels, opts.levels_W)
-    start = start_fuel_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
-    step = grid[1] - grid[0]
-    soc0 = bat.soc_initial
+    bellman = _Bellman(vehicle, demand, opts)
+    soc, choice = bellman.forward(bellman.backward())
+    dt, p_c, fan_c = demand.dt_s, bellman.p_c, bellman.fan_c
+    engine_on = (choice > 0).astype(float)
+    p_gen = p_c[choice]
+    fuel_rate = bellman.fuel_c[choice]
+    starts = int(np.sum(np.diff(np.concatenate([[0.0], engine_on])) > 0.5))
+    pb = demand.p_trac_W + demand.p_aux_base_W + fan_c[choice] - p_gen
+    fuel = float(np.sum(fuel_rate) * dt + starts * bellman.start)
+    return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, soc=soc, fuel_kgps=fuel_rate,
+                  fuel_kg=fuel, fuel_soc_corrected_kg=fuel + soc_correction_kg(vehicle, bellman.soc0 - soc[-1]),
+                  starts=starts,
+                  solve_s=time.perf_counter() - t0, grid={"soc_points": opts.soc_points, "levels": opts.levels},
+                  p_max_W=float(p_c[-1]), demand=demand)
 
-    def transition(k, soc, pdis, pch):
+
+class _Bellman:
+    """The recursion's data (SOC grid, controls with their fuel and aux, the battery's limits on the grid,
+    the start cost) and its steps."""
+
+    def __init__(self, vehicle, demand: Demand, opts: DpOptions):
+        from ems.optimal.nlp import start_fuel_kg
+        self.demand, self.bat = demand, vehicle.battery
+        self.dt = demand.dt_s
+        self.current = on(bat_eq.current_A, xp_numpy)
+        self.soc_after = on(bat_eq.soc_after, xp_numpy)
+        self.limits = on(bat_eq.power_limits_W, xp_numpy)
+        self.grid = np.linspace(self.bat.soc_min, self.bat.soc_max, opts.soc_points)
+        self.p_dis, self.p_ch = self.limits(self.grid, self.dt, self.bat)
+        self.p_c, self.fuel_c, self.fan_c = _controls(vehicle, opts.levels, opts.levels_W)
+        self.start = start_fuel_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
+        self.step = self.grid[1] - self.grid[0]
+        self.soc0 = self.bat.soc_initial
+
+    def transition(self, k, soc, pdis, pch):
         """Next SOC [len(soc), C] for every control at the SOCs ``soc``; NaN where infeasible."""
-        pb = demand.p_trac_W[k] + demand.p_aux_base_W[k] + fan_c[None, :] - p_c[None, :]
+        demand, grid, bat = self.demand, self.grid, self.bat
+        pb = demand.p_trac_W[k] + demand.p_aux_base_W[k] + self.fan_c[None, :] - self.p_c[None, :]
         pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
         ok = pb <= pdis[:, None] + 1e-6
         s = np.broadcast_to(soc[:, None], pb.shape)
-        nxt = soc_after(s, current(pb, s, bat), dt, bat)
+        nxt = self.soc_after(s, self.current(pb, s, bat), self.dt, bat)
         return np.where(ok & (nxt >= grid[0] - 1e-12) & (nxt <= grid[-1] + 1e-12), nxt, np.nan)
 
-    def lookahead(k, nxt, j_next):
+    def lookahead(self, k, nxt, j_next):
         """Interval cost + interpolated cost-to-go for previous engine state off / on: [2, len, C]."""
+        grid = self.grid
         cost_off = np.where(np.isnan(nxt[:, :1]), INFEASIBLE_KG,
                             np.interp(np.nan_to_num(nxt[:, :1]), grid, j_next[0]))
         cost_on = np.where(np.isnan(nxt[:, 1:]), INFEASIBLE_KG,
                            np.interp(np.nan_to_num(nxt[:, 1:]), grid, j_next[1]))
-        run = np.concatenate([cost_off, cost_on + fuel_c[None, 1:] * dt], axis=1)
+        run = np.concatenate([cost_off, cost_on + self.fuel_c[None, 1:] * self.dt], axis=1)
         from_off = run.copy()
-        from_off[:, 1:] += start
+        from_off[:, 1:] += self.start
         return np.stack([from_off, run])
 
-    # terminal cost: zero within one grid step of the start SOC
-    j = np.full((2, len(grid)), INFEASIBLE_KG)
-    j[:, np.abs(grid - soc0) <= step * (1 + 1e-9)] = 0.0
-    costs = np.empty((n + 1, 2, len(grid)))
-    costs[n] = j
-    for k in range(n - 1, -1, -1):
-        nxt = transition(k, grid, p_dis, p_ch)
-        j = np.minimum(lookahead(k, nxt, j).min(axis=2), INFEASIBLE_KG)
-        costs[k] = j
-    # forward from the exact start
-    soc = np.empty(n + 1)
-    soc[0] = soc0
-    choice = np.zeros(n, dtype=int)
-    state = 0  # engine off before the first interval
-    for k in range(n):
-        pdis, pch = limits(np.array([soc[k]]), dt, bat)
-        nxt = transition(k, np.array([soc[k]]), pdis, pch)
-        total = lookahead(k, nxt, costs[k + 1])[state, 0]
-        c = int(np.argmin(total))
-        if total[c] >= 0.5 * INFEASIBLE_KG:
-            raise DpError("infeasible", f"no control keeps the duty feasible at t = {demand.t_s[k]:.0f} s "
-                                        f"(SOC {soc[k]:.3f}): the battery and engine cannot meet the demand "
-                                        f"and the terminal SOC on this grid")
-        choice[k] = c
-        soc[k + 1] = nxt[0, c]
-        state = 1 if c > 0 else 0
-    engine_on = (choice > 0).astype(float)
-    p_gen = p_c[choice]
-    fuel_rate = fuel_c[choice]
-    starts = int(np.sum(np.diff(np.concatenate([[0.0], engine_on])) > 0.5))
-    pb = demand.p_trac_W + demand.p_aux_base_W + fan_c[choice] - p_gen
-    fuel = float(np.sum(fuel_rate) * dt + starts * start)
-    return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, soc=soc, fuel_kgps=fuel_rate,
-                  fuel_kg=fuel, fuel_soc_corrected_kg=fuel + soc_correction_kg(vehicle, soc0 - soc[-1]),
-                  starts=starts,
-                  solve_s=time.perf_counter() - t0, grid={"soc_points": opts.soc_points, "levels": opts.levels},
-                  p_max_W=float(p_c[-1]), demand=demand)
+    def backward(self):
+        """Cost-to-go [n + 1, 2, len(grid)] per interval, previous engine state and grid SOC."""
+        n, grid = self.demand.n, self.grid
+        # terminal cost: zero within one grid step of the start SOC
+        j = np.full((2, len(grid)), INFEASIBLE_KG)
+        j[:, np.abs(grid - self.soc0) <= self.step * (1 + 1e-9)] = 0.0
+        costs = np.empty((n + 1, 2, len(grid)))
+        costs[n] = j
+        for k in range(n - 1, -1, -1):
+            nxt = self.transition(k, grid, self.p_dis, self.p_ch)
+            j = np.minimum(self.lookahead(k, nxt, j).min(axis=2), INFEASIBLE_KG)
+            costs[k] = j
+        return costs
+
+    def forward(self, costs):
+        """The optimal trajectory from the exact start SOC: (soc [n + 1], control index [n])."""
+        demand, n = self.demand, self.demand.n
+        soc = np.empty(n + 1)
+        soc[0] = self.soc0
+        choice = np.zeros(n, dtype=int)
+        state = 0  # engine off before the first interval
+        for k in range(n):
+            pdis, pch = self.limits(np.array([soc[k]]), self.dt, self.bat)
+            nxt = self.transition(k, np.array([soc[k]]), pdis, pch)
+            total = self.lookahead(k, nxt, costs[k + 1])[state, 0]
+            c = int(np.argmin(total))
+            if total[c] >= 0.5 * INFEASIBLE_KG:
+                raise DpError("infeasible", f"no control keeps the duty feasible at t = {demand.t_s[k]:.0f} s "
+                                            f"(SOC {soc[k]:.3f}): the battery and engine cannot meet the demand "
+                                            f"and the terminal SOC on this grid")
+            choice[k] = c
+            soc[k + 1] = nxt[0, c]
+            state = 1 if c > 0 else 0
+        return soc, choice
