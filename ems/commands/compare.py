@@ -1,0 +1,57 @@
+"""``ems compare``: every strategy against the optimum, duty by duty (report, tables, figures)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ems.commands.arguments import UsageError, check_step, unique_duties
+
+
+def cmd_compare(args):
+    from ems.studies.compare import Setup, compare, parse_strategies
+    from ems.studies.compare_report import results_object, write_outputs
+    from ems.studies.reproduce import dumps
+    try:
+        strategies = parse_strategies(args.strategies)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    duties = unique_duties(args)
+    _check_vehicles(args, strategies)
+    check_step(args)
+    setup = Setup(args.vehicle, args.baseline, dt_s=args.dt, step_s=args.step)
+    table = compare(setup, duties, strategies, workers=args.workers)
+    write_outputs(table, Path(args.out))
+    results = results_object(table)
+    incomplete = [f"{d['duty']}/{r['strategy']}" for d in table["duties"] for r in d["rows"] if not r.get("completed")]
+    if args.json:
+        print(dumps(results))
+    else:
+        _print_table(args, table, incomplete)
+    return 1 if incomplete else 0
+
+
+def _check_vehicles(args, strategies):
+    """Read the vehicles the strategies run on; the hybrid strategies need a battery in --vehicle."""
+    from ems.studies.compare import ON_BASELINE
+    from sim.cases.vehicles import load_vehicle
+    if any(s not in ON_BASELINE for s in strategies):
+        vehicle = load_vehicle(args.vehicle)
+        if not vehicle.battery.present:
+            raise UsageError(f"--vehicle: {args.vehicle} has no battery; the hybrid strategies need one "
+                             f"(the diesel goes in --baseline)")
+    if any(s in ON_BASELINE for s in strategies):
+        load_vehicle(args.baseline)
+
+
+def _print_table(args, table, incomplete):
+    for d in table["duties"]:
+        print(f"{d['duty']}: fuel at the start SOC [kg] (gap to the bound, to the DP)")
+        for r in d["rows"]:
+            x = r.get("fuel_soc_corrected_kg")
+            if x is None:
+                print(f"  {r['strategy']:<18s} {r['status']}")
+                continue
+            gb, gd = r.get("gap_bound_pct"), r.get("gap_dp_pct")
+            print(f"  {r['strategy']:<18s} {x:8.3f}   {'' if gb is None else f'{gb:+7.1f} %'}"
+                  f"   {'' if gd is None else f'{gd:+7.1f} %'}")
+    print(f"{len(table['duties'])} duties, {len(incomplete)} runs not completed"
+          f"{': ' + ', '.join(incomplete) if incomplete else ''}; wrote {args.out}/report.md and report.html")

@@ -1,0 +1,129 @@
+"""``ems optimize``: the fuel-optimal engine/battery split of a known duty (NLP, DP or the lower bound)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ems.commands.arguments import SolverError, UsageError
+
+
+def planned(vehicle, duty, **kw):
+    """The NLP plan and its replay; solver trouble and infeasible duties become a SolverError."""
+    from ems.optimal.nlp import NlpError
+    from ems.optimal.optimize import plan_and_replay
+    _need_battery(vehicle)
+    try:
+        return plan_and_replay(vehicle, duty, **kw)
+    except NlpError as exc:
+        raise SolverError(str(exc)) from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _need_battery(vehicle):
+    if not vehicle.battery.present:
+        raise UsageError(f"vehicle {vehicle.name!r} has no battery: there is no engine/battery split to optimise")
+
+
+def cmd_optimize(args):
+    if args.method != "nlp":
+        return _cmd_dp_or_bound(args)
+    from ems.optimal.nlp import NlpOptions
+    from ems.optimal.optimize import compare_with_rules
+    from ems.studies.reproduce import dumps
+    from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
+
+    vehicle = load_vehicle(args.vehicle)
+    duty = load_duty(args.duty)
+    opts = NlpOptions(soc_end=args.soc_end, start_cost_kg=args.start_cost, min_on_s=args.min_on,
+                      min_off_s=args.min_off)
+    plan, replay, report = planned(vehicle, duty, dt_s=args.dt, opts=opts)
+    report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg)
+    report.update({"vehicle": vehicle.name, "duty": duty.name, "method": args.method})
+    if args.out:
+        _write_plan(args, vehicle, duty, plan, replay)
+    if args.json:
+        print(dumps({k: v for k, v in report.items()}))
+    else:
+        _print_plan(args, vehicle, duty, plan, report)
+    return 0 if report["replay_completed"] else 1
+
+
+def _write_plan(args, vehicle, duty, plan, replay):
+    """The plan (CSV), the plan against battery-preferred and the replay's figures into --out."""
+    from ems.optimal.optimize import plot_plan_vs_rule, write_plan_csv
+    from ems.registry import make_controller
+    from ems.studies.plots import write_figures
+    from sim.simulator import simulate
+    out = Path(args.out)
+    stem = f"{vehicle.name}_{duty.name}_{args.method}"
+    write_plan_csv(plan, out / f"{stem}_plan.csv")
+    rule = simulate(vehicle, duty, make_controller("battery-preferred", vehicle))
+    plot_plan_vs_rule(plan, replay, rule, out / f"{stem}_vs_battery-preferred.png")
+    write_figures(replay.series, out, f"{stem}_replay")
+
+
+def _print_plan(args, vehicle, duty, plan, report):
+    w = sys.stdout.write
+    w(f"{vehicle.name} on {duty.name}, fuel-optimal split ({args.method}, {plan.steps} intervals of {plan.dt_s:g} s)\n")
+    w(f"  optimal fuel        : {plan.fuel_kg:.3f} kg  (relaxation {plan.fuel_relaxed_kg:.3f} kg), "
+      f"{plan.starts} engine starts, on {report['engine_on_s'] / 60:.1f} min, end SOC {100 * plan.soc[-1]:.1f} %\n")
+    w(f"  IPOPT               : {plan.status}, {plan.iterations} iterations, {plan.solve_s:.1f} s "
+      f"(+ {plan.build_s:.1f} s to build)\n")
+    w(f"  replayed at 0.1 s   : {report['replay_fuel_kg']:.3f} kg ({report['replay_error_pct']:+.2f} % of the plan), "
+      f"SOC within {report['replay_soc_max_dev_pp']:.2f} pp of the plan, end SOC {100 * report['replay_soc_end']:.1f} %"
+      f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")
+    for name, r in report["rules"].items():
+        w(f"  against {name:<18s}: {r['fuel_kg']:.3f} kg, saving {r['saving_pct']:.1f} %\n")
+    if args.out:
+        w(f"  wrote {args.out}/ (plan CSV, figures)\n")
+
+
+def _cmd_dp_or_bound(args):
+    from ems.optimal.bound import BoundError
+    from ems.optimal.demand import reference_demand
+    from ems.optimal.dp import DpError
+    from ems.studies.reproduce import dumps
+    from sim.cases.duties import load_duty
+    from sim.cases.vehicles import load_vehicle
+
+    vehicle = load_vehicle(args.vehicle)
+    duty = load_duty(args.duty)
+    _need_battery(vehicle)
+    try:
+        demand = reference_demand(vehicle, duty, args.dt)
+        report, text = (_bound if args.method == "bound" else _dp)(args, vehicle, duty, demand)
+    except (DpError, BoundError) as exc:
+        raise SolverError(str(exc)) from None
+    report.update({"vehicle": vehicle.name, "duty": duty.name})
+    print(dumps(report) if args.json else f"{vehicle.name} on {duty.name}: {text}")
+    return 0
+
+
+def _bound(args, vehicle, duty, demand):
+    """The certified lower bound (LP): its report and line of text."""
+    from ems.optimal.bound import lower_bound
+    b = lower_bound(vehicle, demand)
+    report = {"method": "bound", "lower_bound_kg": b.lower_bound_kg, "status": b.status, "solve_s": b.solve_s}
+    return report, f"lower bound {b.lower_bound_kg:.3f} kg ({b.status}, {b.solve_s:.1f} s)"
+
+
+def _dp(args, vehicle, duty, demand):
+    """The dynamic-programming optimum, replayed in the simulator: its report and line of text."""
+    from ems.optimal.dp import DpOptions, solve
+    from ems.optimal.plan_follower import PlanFollower, replay_report
+    from sim.simulator import simulate
+    plan = solve(vehicle, demand, DpOptions(soc_points=args.soc_points, levels=args.levels,
+                                             start_cost_kg=args.start_cost))
+    replay = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"))
+    rep = replay_report(plan, replay)
+    report = {"method": "dp", "fuel_kg": plan.fuel_kg, "fuel_soc_corrected_kg": plan.fuel_soc_corrected_kg,
+              "soc_end": float(plan.soc[-1]), "engine_starts": plan.starts, "solve_s": plan.solve_s,
+              "grid": plan.grid, "replay_fuel_kg": rep["replay_fuel_kg"],
+              "replay_completed": rep["replay_completed"]}
+    text = (f"DP optimum {plan.fuel_kg:.3f} kg (at the start SOC {plan.fuel_soc_corrected_kg:.3f} kg), "
+            f"{plan.starts} starts, end SOC {100 * plan.soc[-1]:.2f} %, grid {plan.grid}, {plan.solve_s:.1f} s; "
+            f"replayed {rep['replay_fuel_kg']:.3f} kg")
+    return report, text
+

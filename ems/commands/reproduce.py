@@ -1,0 +1,24 @@
+"""``ems reproduce``: the paper's study (3 variants x 8 duties), the report beside the paper's figures."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ems.commands.arguments import UsageError
+
+
+def cmd_reproduce(args):
+    from ems.studies.reproduce import dumps, reproduce
+    cases = Path(args.cases)
+    if not (cases / "vehicles").is_dir() or not (cases / "duties").is_dir():
+        raise UsageError(f"--cases: {cases} has no vehicles/ and duties/ folders")
+    table = reproduce(cases, Path(args.out), dt_s=args.dt, workers=args.workers)
+    if args.json:
+        print(dumps(table))
+    else:
+        for c in table["paper"]:
+            aim = "" if c["within_aim"] is None else ("  (within 5 pp)" if c["within_aim"] else "  (NOT within 5 pp)")
+            print(f"{c['what']:<42s} ours {c['ours']:6.1f}  paper {c['paper']:6.1f}{aim}")
+        bad = [f"{r['duty']}/{r['variant']}" for r in table["runs"] if not r["completed"]]
+        print(f"{len(table['runs'])} runs, {len(bad)} not completed{': ' + ', '.join(bad) if bad else ''}; "
+              f"wrote {args.out}/report.md")
+    return 0 if all(r["completed"] for r in table["runs"]) else 1

@@ -1,0 +1,144 @@
+"""``ems simulate``: one duty with one vehicle and strategy (a rule, the MPC or a replayed NLP plan)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ems.commands.arguments import SolverError, UsageError, options
+from ems.commands.optimize import planned
+from sim.cases.errors import CaseError
+
+
+def cmd_simulate(args):
+    from ems.registry import make_controller
+    from sim.cases.vehicles import load_vehicle
+    from sim.simulator import simulate
+
+    vehicle = load_vehicle(args.vehicle)
+    planned_duty, duty = _duties(args)
+    if args.strategy == "mpc":
+        return _mpc_run(args, vehicle, planned_duty, duty)
+    if args.perturb and args.strategy == "nlp":
+        raise UsageError("--perturb: a plan is made for the duty it replays; use it with mpc or a rule")
+    if args.strategy == "nlp":
+        _, result, report = planned(vehicle, duty, dt_s=1.0, sim_dt_s=args.dt, log_every=args.log_every)
+        return _report_run(args, vehicle, duty, result, extra=report)
+    opts = options(args.option)
+    try:
+        controller = make_controller(args.strategy, vehicle, **opts)
+    except TypeError as exc:  # an option the strategy does not have
+        raise UsageError(f"--option: strategy {args.strategy!r} has no such option ({exc})") from None
+    except ValueError as exc:
+        raise UsageError(f"--strategy: {exc}") from None
+    result = simulate(vehicle, duty, controller, dt_s=args.dt, log_every=args.log_every)
+    return _report_run(args, vehicle, duty, result)
+
+
+def _duties(args):
+    """The duty as planned (--repeat times) and as run (with every --perturb)."""
+    from sim.cases.duties import load_duty
+    from sim.cases.perturbations import PERTURBATIONS
+    try:
+        duty = load_duty(args.duty, repeat=args.repeat)
+    except ValueError as exc:
+        if isinstance(exc, CaseError):
+            raise
+        raise UsageError(f"--repeat: {exc}") from None
+    planned_duty = duty
+    try:
+        for name in args.perturb:
+            duty = PERTURBATIONS[name](duty)
+    except ValueError as exc:
+        raise UsageError(f"--perturb: {exc}") from None
+    return planned_duty, duty
+
+
+def _mpc_options(args):
+    """--option and --horizon as the fields of ``MpcOptions``."""
+    import dataclasses
+
+    from ems.mpc.controller import MpcOptions
+    opts = options(args.option)
+    known = {f.name for f in dataclasses.fields(MpcOptions)}
+    for name in opts:
+        if name not in known or name == "horizon_s":
+            raise UsageError(f"--option: strategy 'mpc' has no option {name!r} "
+                             f"(known: {', '.join(sorted(k for k in known if k != 'horizon_s'))}; horizon: --horizon)")
+    if "qp_max_iter" in opts:
+        opts["qp_max_iter"] = int(opts["qp_max_iter"])
+    if args.horizon is not None:
+        opts["horizon_s"] = args.horizon
+    return MpcOptions(**opts)
+
+
+def _mpc_run(args, vehicle, planned_duty, duty):
+    """``ems simulate --strategy mpc``: preview and terminal reference from the duty as planned."""
+    from ems.mpc.controller import mpc_for, mpc_report
+    from ems.optimal.nlp import NlpError
+    from sim.simulator import simulate
+    if not vehicle.battery.present:
+        raise UsageError(f"--strategy mpc: vehicle {vehicle.name!r} has no battery to split the power with")
+    opts = _mpc_options(args)
+    try:
+        controller = mpc_for(vehicle, planned_duty, opts, sim_dt_s=args.dt)
+    except NlpError as exc:
+        raise SolverError(f"the MPC's terminal reference: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"--strategy mpc: {exc}") from None
+    result = simulate(vehicle, duty, controller, dt_s=args.dt, log_every=args.log_every)
+    return _report_run(args, vehicle, duty, result, mpc=mpc_report(vehicle, result, controller))
+
+
+def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
+    """Time series and figures into --out, then the summary (or --json); exit 1 if the duty was not completed."""
+    controller = result.controller
+    if args.out:
+        out = Path(args.out)
+        stem = f"{vehicle.name}_{duty.name}_{controller.name}"
+        result.to_csv(out / f"{stem}.csv")
+        from ems.studies.plots import write_figures
+        write_figures(result.series, out, stem)
+    if args.json:
+        from ems.studies.reproduce import dumps
+        summary = result.summary()
+        if extra:
+            summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
+        if mpc:
+            summary.update(mpc)
+        print(dumps(summary))
+    else:
+        print_summary(result)
+        if mpc:
+            print(f"  MPC                 : {mpc['mpc_steps']} QPs, {mpc['mpc_fallbacks']} fallbacks to battery-preferred "
+                  f"({mpc['qp_retries']} solved again from cold), QP median {mpc['qp_median_ms']:.2f} ms, "
+                  f"p99 {mpc['qp_p99_ms']:.2f} ms; fuel at the start SOC {mpc['fuel_soc_corrected_kg']:.2f} kg")
+        if args.out:
+            print(f"  wrote {args.out}/{vehicle.name}_{duty.name}_{controller.name}.csv and figures")
+    return 0 if result.completed else 1
+
+
+def print_summary(result, out=sys.stdout):
+    """The run's summary and energy balance as text."""
+    s = result.summary()
+    eb = result.energy_balance()
+    w = out.write
+    w(f"{s['vehicle']} on {s['duty']} with {s['strategy']}: "
+      f"{'completed' if s['completed'] else 'NOT completed (' + s['status'] + ')'}\n")
+    w(f"  capable of the duty : time lost {s['time_lost_s']:.1f} s (worst: {s['time_lost_where']}); "
+      f"traction power-limited for {s['traction_limited_s']:.1f} s\n")
+    w(f"  fuel                : {s['fuel_l']:.2f} l = {s['fuel_kg']:.2f} kg\n")
+    w(f"  duration            : {s['duration_s'] / 60:.1f} min (+ {s['after_duty_s'] / 60:.1f} min after the duty); "
+      f"moving {100 * s['moving_share']:.0f} % of it\n")
+    w(f"  engine              : on {s['engine_on_s'] / 60:.1f} min, idling {s['idle_s'] / 60:.1f} min, "
+      f"{s['engine_starts']} starts, peak {s['peak_engine_kW']:.0f} kW\n")
+    if s["soc_start"] is not None:
+        w(f"  battery             : SOC {100 * s['soc_start']:.1f} % -> {100 * s['soc_end']:.1f} % "
+          f"({s['battery_energy_change_kWh']:+.2f} kWh), peaks {s['peak_battery_discharge_kW']:.0f} kW discharge, "
+          f"{s['peak_battery_charge_kW']:.0f} kW charge\n")
+    w(f"  braking             : recuperated {s['recuperated_kWh']:.2f} kWh (DC), resistor {s['resistor_kWh']:.2f} kWh, "
+      f"mechanical {s['mechanical_brake_kWh']:.2f} kWh\n")
+    w("  energy balance [kWh]:\n")
+    for name, val in eb["terms_kWh"].items():
+        w(f"    {name:<22s} {val:12.3f}\n")
+    w(f"    {'residual':<22s} {eb['residual_kWh']:12.3e}  (relative {eb['relative_residual']:.1e})\n")
+    w(f"  {s['steps']} steps in {s['wall_s']:.2f} s\n")
