@@ -26,32 +26,38 @@ The functions take ``series``, a dict from the channel names of ``sim.channels``
 arrays of equal length, as ``sim.results.Result.series`` provides. Missing channels are skipped,
 only ``t_s`` (for the run) and ``s_m``, ``v_mps`` (for the duty) are required.
 
-Only ``matplotlib.figure.Figure`` objects with an explicit Agg canvas are used, never
-``matplotlib.pyplot``: no global figure registry, no backend switch, so the functions work headless
-and from several threads or processes at once.
-
-Long runs are decimated for plotting with a **min/max envelope**: each line is cut into at most
-``MAX_POINTS // 2`` consecutive sample buckets and, in each bucket, the samples holding the minimum
-and the maximum are kept in their original order. Peaks (power spikes, short stops) survive, which
-a plain stride would drop. The envelope is computed per line, so lines on one axis may keep
+The drawing toolkit (Agg figures without ``pyplot``, the min/max-envelope decimation of long runs,
+stop detection) is ``ems.studies.plot_tools``; ``decimate``, ``stops``, ``save_figure`` and
+``MAX_POINTS`` are re-exported here. The envelope is computed per line, so lines on one axis may keep
 different samples; the stops are detected on the full-resolution data.
 """
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.transforms import offset_copy
+
+from ems.studies.plot_tools import (
+    KMH,
+    MAX_POINTS,
+    V_STAND_MPS,
+    align_zero,
+    channel,
+    decimate,
+    has_data,
+    legend,
+    line,
+    n_samples,
+    new_figure,
+    save_figure,
+    shade_off,
+    stops,
+    twin,
+)
 
 __all__ = ["plot_duty", "plot_run", "write_figures", "decimate", "stops", "save_figure", "MAX_POINTS"]
-
-MAX_POINTS = 20_000          # at most this many points per plotted line
-DPI = 110
-V_STAND_MPS = 1e-9           # |v| at or below this counts as standing
-KMH = 3.6
 
 # colours: actual quantities in colour, required / demanded ones dashed dark grey
 C_REQ = "0.25"
@@ -70,147 +76,6 @@ C_FUEL = "tab:brown"
 C_STOP = "blue"
 
 
-# ---------------------------------------------------------------------------------------- helpers
-def decimate(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """Min/max-envelope decimation of the line ``(x, y)`` to at most ``max_points`` points.
-
-    The samples are split into ``max_points // 2`` consecutive buckets; from each the sample with
-    the smallest and the one with the largest ``y`` are kept, in index order (so time order is
-    preserved, which matters for lines against distance that double back vertically while the
-    train stands). NaN samples are only kept if a whole bucket is NaN, leaving a gap in the line.
-    """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    n = y.size
-    if n <= max_points:
-        return x, y
-    n_buckets = max(1, max_points // 2)
-    size = -(-n // n_buckets)                      # ceil
-    n_buckets = -(-n // size)
-    pad = n_buckets * size - n
-    yp = np.concatenate([y, np.full(pad, np.nan)]) if pad else y
-    yp = yp.reshape(n_buckets, size)
-    nan = np.isnan(yp)
-    i_min = np.argmin(np.where(nan, np.inf, yp), axis=1)
-    i_max = np.argmax(np.where(nan, -np.inf, yp), axis=1)
-    base = np.arange(n_buckets) * size
-    idx = np.concatenate([base + i_min, base + i_max])
-    idx = np.unique(np.clip(idx, 0, n - 1))        # sorted, bucket padding never selected twice
-    return x[idx], y[idx]
-
-
-def stops(v: np.ndarray, v_eps: float = V_STAND_MPS) -> tuple[np.ndarray, np.ndarray]:
-    """First and last sample index of every contiguous run of standing samples (``|v| <= v_eps``)."""
-    standing = np.abs(np.nan_to_num(np.asarray(v, dtype=float), nan=np.inf)) <= v_eps
-    if not standing.any():
-        e = np.zeros(0, dtype=int)
-        return e, e
-    d = np.diff(standing.astype(np.int8), prepend=0, append=0)
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
-
-
-def _arr(series: Mapping[str, np.ndarray], name: str, n: int) -> np.ndarray | None:
-    a = series.get(name)
-    if a is None:
-        return None
-    a = np.asarray(a, dtype=float).ravel()
-    if a.size != n:
-        raise ValueError(f"channel {name!r} has {a.size} samples, expected {n}")
-    return a
-
-
-def _has_data(a: np.ndarray | None) -> bool:
-    return a is not None and bool(np.isfinite(a).any())
-
-
-def _line(ax, x, y, scale=1.0, max_points=MAX_POINTS, **kw):
-    """Plot ``y * scale`` against ``x`` (decimated); returns the Line2D or None if ``y`` is None."""
-    if y is None:
-        return None
-    xd, yd = decimate(x, y * scale, max_points)
-    (ln,) = ax.plot(xd, yd, **kw)
-    return ln
-
-
-def _legend(ax, *axes, **kw):
-    """One legend for ``ax`` and its twin axes, outside the plot area on the right.
-
-    Legends inside the axes hide data of dense runs; outside, they sit right of the twin axis'
-    tick labels (``tight_layout`` makes room for them).
-    """
-    handles, labels = [], []
-    for a in (ax, *axes):
-        h, lab = a.get_legend_handles_labels()
-        handles += h
-        labels += lab
-    if handles:
-        gap = 60 if axes else 6                   # points: clear the twin axis' ticks and label
-        kw.setdefault("loc", "upper left")
-        kw.setdefault("bbox_to_anchor", (1.0, 1.0))
-        kw.setdefault("bbox_transform", offset_copy(ax.transAxes, fig=ax.figure, x=gap, units="points"))
-        kw.setdefault("fontsize", 8)
-        kw.setdefault("framealpha", 0.9)
-        kw.setdefault("borderaxespad", 0.0)
-        ax.legend(handles, labels, **kw)
-
-
-def _align_zero(ax1, ax2):
-    """Rescale two y axes so that zero is at the same height on both (signed force vs power)."""
-    (a1, b1), (a2, b2) = ax1.get_ylim(), ax2.get_ylim()
-    if not (a1 <= 0 <= b1 and a2 <= 0 <= b2) or b1 <= 0 or b2 <= 0:
-        return
-    r = max(-a1 / b1, -a2 / b2)                    # depth below zero relative to height above
-    ax1.set_ylim(-r * b1, b1)
-    ax2.set_ylim(-r * b2, b2)
-
-
-def _twin(ax, color):
-    tw = ax.twinx()
-    tw.tick_params(axis="y", colors=color)
-    tw.yaxis.label.set_color(color)
-    return tw
-
-
-def _shade_off(ax, t, flag, label="engine off", max_spans=500):
-    """Grey background where ``flag`` < 0.5 (e.g. engine stopped)."""
-    if flag is None or not np.isfinite(flag).any():
-        return
-    off = np.nan_to_num(flag, nan=1.0) < 0.5
-    if not off.any():
-        return
-    d = np.diff(off.astype(np.int8), prepend=0, append=0)
-    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
-    if starts.size > max_spans:
-        return
-    for k, (i, j) in enumerate(zip(starts, ends)):
-        ax.axvspan(t[i], t[j], color="0.9", zorder=0, lw=0, label=label if k == 0 else None)
-
-
-def _new_figure(n_panels: int, size: tuple[float, float]):
-    fig = Figure(figsize=size, dpi=DPI)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0]
-    for ax in axes:
-        ax.grid(True, alpha=0.4)
-    return fig, axes
-
-
-def save_figure(fig: Figure, path) -> Path:
-    """Lay out, write (creating the folder) and release ``fig``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    fig.clear()
-    return path
-
-
-def _n(series: Mapping[str, np.ndarray], key: str) -> int:
-    if key not in series:
-        raise KeyError(f"series lacks the channel {key!r}")
-    return int(np.asarray(series[key]).size)
-
-
 # ------------------------------------------------------------------------------------------ duty
 def plot_duty(series: Mapping[str, np.ndarray], path, *, title: str | None = None,
               max_points: int = MAX_POINTS) -> Path:
@@ -224,61 +89,75 @@ def plot_duty(series: Mapping[str, np.ndarray], path, *, title: str | None = Non
     at every stop. The piecewise-constant quantities are drawn as steps (``steps-pre``: the value
     logged at the end of a step holds over that step).
     """
-    n = _n(series, "s_m")
-    s_km = _arr(series, "s_m", n) / 1000.0
-    v = _arr(series, "v_mps", n)
+    n = n_samples(series, "s_m")
+    s_km = channel(series, "s_m", n) / 1000.0
+    g = partial(channel, series, n=n)
+    v = g("v_mps")
     if v is None:
         raise KeyError("series lacks the channel 'v_mps'")
-    v_lim = _arr(series, "v_limit_mps", n)
-    grade = _arr(series, "grade_permille", n)
-    f_run = _arr(series, "F_run_N", n)
-    f_grade = _arr(series, "F_grade_N", n)
-    mass = _arr(series, "mass_kg", n)
-    i0, i1 = stops(v)
+    v_lim, grade, f_run, f_grade, mass = (g(k) for k in ("v_limit_mps", "grade_permille", "F_run_N",
+                                                         "F_grade_N", "mass_kg"))
+    i0, _ = stops(v)
 
-    fig, (ax_v, ax_g, ax_f, ax_m) = _new_figure(4, (11.0, 9.0))
+    fig, (ax_v, ax_g, ax_f, ax_m) = new_figure(4, (11.0, 9.0))
     step = dict(drawstyle="steps-pre", max_points=max_points)
-
-    if v_lim is not None:
-        v_lim = np.where(np.abs(v) <= V_STAND_MPS, np.nan, v_lim)
-        _line(ax_v, s_km, v_lim, KMH, color=C_LIMIT, lw=1.2, ls="--", label="static speed limit", **step)
-    _line(ax_v, s_km, v, KMH, max_points=max_points, color=C_V, lw=1.2, label="real speed")
-    if i0.size:
-        ax_v.plot(s_km[i0], np.zeros(i0.size), "o", color=C_STOP, ms=5, clip_on=False, zorder=5,
-                  label=f"stops ({i0.size})")
-    ax_v.set_ylabel("speed [km/h]")
-    ax_v.set_ylim(bottom=0)
-    ax_v.set_title("speed profile")
-    _legend(ax_v)
-
-    _line(ax_g, s_km, grade, color="tab:green", lw=1.2, label="effective grade", **step)
-    ax_g.axhline(0.0, color="0.5", lw=0.6)
-    ax_g.set_ylabel("grade [‰]")
-    ax_g.set_title("track grade (in the direction of travel, > 0 uphill)")
-    if _has_data(grade) and np.nanmax(np.abs(grade)) < 0.5:
-        ax_g.set_ylim(-1, 1)                      # flat track: do not magnify round-off
-
-    if f_run is not None or f_grade is not None:
-        f_sum = (np.zeros(n) if f_run is None else f_run) + (np.zeros(n) if f_grade is None else f_grade)
-        _line(ax_f, s_km, f_sum, 1e-3, color="tab:orange", lw=1.2, label="running + grade resistance",
-              **step)
-        ax_f.axhline(0.0, color="0.5", lw=0.6)
-    ax_f.set_ylabel("force [kN]")
-    ax_f.set_title("sum of running and grade resistance of the train")
-
-    _line(ax_m, s_km, mass, 1e-3, color="tab:gray", lw=1.4, label="locomotive + wagons", **step)
-    ax_m.set_ylabel("mass [t]")
-    ax_m.set_ylim(bottom=0)
-    ax_m.set_title("train weight")
-    ax_m.set_xlabel("distance travelled s [km]")
-    if n:
-        ax_m.set_xlim(np.nanmin(s_km), max(np.nanmax(s_km), np.nanmin(s_km) + 1e-3))
+    _duty_speed(ax_v, s_km, v, v_lim, i0, step, max_points)
+    _duty_grade(ax_g, s_km, grade, step)
+    _duty_resistance(ax_f, s_km, f_run, f_grade, n, step)
+    _duty_mass(ax_m, s_km, mass, n, step)
 
     sup = title or "Duty over distance"
     if n:
         sup += f"  —  {s_km[-1]:.2f} km, {i0.size} stops"
     fig.suptitle(sup)
     return save_figure(fig, path)
+
+
+def _duty_speed(ax, s_km, v, v_lim, i0, step, max_points):
+    """(1) static speed limit (masked while standing), real speed, the stops as dots at v = 0."""
+    if v_lim is not None:
+        v_lim = np.where(np.abs(v) <= V_STAND_MPS, np.nan, v_lim)
+        line(ax, s_km, v_lim, KMH, color=C_LIMIT, lw=1.2, ls="--", label="static speed limit", **step)
+    line(ax, s_km, v, KMH, max_points=max_points, color=C_V, lw=1.2, label="real speed")
+    if i0.size:
+        ax.plot(s_km[i0], np.zeros(i0.size), "o", color=C_STOP, ms=5, clip_on=False, zorder=5,
+                label=f"stops ({i0.size})")
+    ax.set_ylabel("speed [km/h]")
+    ax.set_ylim(bottom=0)
+    ax.set_title("speed profile")
+    legend(ax)
+
+
+def _duty_grade(ax, s_km, grade, step):
+    """(2) the effective track grade."""
+    line(ax, s_km, grade, color="tab:green", lw=1.2, label="effective grade", **step)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("grade [‰]")
+    ax.set_title("track grade (in the direction of travel, > 0 uphill)")
+    if has_data(grade) and np.nanmax(np.abs(grade)) < 0.5:
+        ax.set_ylim(-1, 1)                        # flat track: do not magnify round-off
+
+
+def _duty_resistance(ax, s_km, f_run, f_grade, n, step):
+    """(3) running plus grade resistance of the train."""
+    if f_run is not None or f_grade is not None:
+        f_sum = (np.zeros(n) if f_run is None else f_run) + (np.zeros(n) if f_grade is None else f_grade)
+        line(ax, s_km, f_sum, 1e-3, color="tab:orange", lw=1.2, label="running + grade resistance",
+             **step)
+        ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("force [kN]")
+    ax.set_title("sum of running and grade resistance of the train")
+
+
+def _duty_mass(ax, s_km, mass, n, step):
+    """(4) train weight; the bottom panel carries the distance axis."""
+    line(ax, s_km, mass, 1e-3, color="tab:gray", lw=1.4, label="locomotive + wagons", **step)
+    ax.set_ylabel("mass [t]")
+    ax.set_ylim(bottom=0)
+    ax.set_title("train weight")
+    ax.set_xlabel("distance travelled s [km]")
+    if n:
+        ax.set_xlim(np.nanmin(s_km), max(np.nanmax(s_km), np.nanmin(s_km) + 1e-3))
 
 
 # ------------------------------------------------------------------------------------------- run
@@ -295,118 +174,135 @@ def plot_run(series: Mapping[str, np.ndarray], path, *, fuel_density_kg_per_l: f
     required and available, generator set (ENG), battery (ES), auxiliaries and braking resistor;
     (6) cumulative fuel in kg, with litres (``fuel_density_kg_per_l``) on a secondary axis.
     """
-    n = _n(series, "t_s")
-    t = _arr(series, "t_s", n) / 60.0
-    g = lambda name: _arr(series, name, n)        # noqa: E731
-    soc = g("soc")
-    has_batt = _has_data(soc)
-    n_panels = 6 if has_batt else 5
-    fig, axes = _new_figure(n_panels, (11.0, 12.0 if has_batt else 10.5))
-    ax_v, ax_f, ax_e = axes[:3]
-    ax_b = axes[3] if has_batt else None
-    ax_dc, ax_fuel = axes[-2:]
+    n = n_samples(series, "t_s")
+    t = channel(series, "t_s", n) / 60.0
+    g = partial(channel, series, n=n)
+    has_batt = has_data(g("soc"))
+    fig, axes = new_figure(6 if has_batt else 5, (11.0, 12.0 if has_batt else 10.5))
     L = dict(max_points=max_points)
+    rho = float(fuel_density_kg_per_l)
+    _run_speed(axes[0], t, g, L)
+    _run_traction(axes[1], t, g, L)
+    _run_engine(axes[2], t, g, L)
+    if has_batt:
+        _run_battery(axes[3], t, g, L)
+    _run_dc_bus(axes[-2], t, g, L, has_batt)
+    _run_fuel(axes[-1], t, g, L, rho)
+    fig.suptitle(_run_title(title, t, g, rho, has_batt))
+    return save_figure(fig, path)
 
-    # (1) drive cycle
+
+def _run_speed(ax, t, g, L):
+    """(1) drive cycle: static limit (masked while standing), demanded and real speed."""
     v_lim = g("v_limit_mps")
     v = g("v_mps")
     if v_lim is not None and v is not None:
         v_lim = np.where(np.abs(v) <= V_STAND_MPS, np.nan, v_lim)
-    _line(ax_v, t, v_lim, KMH, color=C_LIMIT, lw=0.8, alpha=0.6, label="static limit", **L)
-    _line(ax_v, t, g("v_demand_mps"), KMH, color=C_REQ, lw=1.0, ls="--", label="demand", **L)
-    _line(ax_v, t, v, KMH, color=C_V, lw=1.2, label="real", **L)
-    ax_v.set_ylabel("speed [km/h]")
-    ax_v.set_ylim(bottom=0)
-    ax_v.set_title("drive cycle")
-    _legend(ax_v)
+    line(ax, t, v_lim, KMH, color=C_LIMIT, lw=0.8, alpha=0.6, label="static limit", **L)
+    line(ax, t, g("v_demand_mps"), KMH, color=C_REQ, lw=1.0, ls="--", label="demand", **L)
+    line(ax, t, v, KMH, color=C_V, lw=1.2, label="real", **L)
+    ax.set_ylabel("speed [km/h]")
+    ax.set_ylim(bottom=0)
+    ax.set_title("drive cycle")
+    legend(ax)
 
-    # (2) tractive effort, power at the wheels
-    _line(ax_f, t, g("F_req_N"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="F requested", **L)
-    _line(ax_f, t, g("F_trac_N"), 1e-3, color=C_TRAC, lw=1.2, label="F traction motors", **L)
-    _line(ax_f, t, g("F_mech_N"), 1e-3, color=C_MECH, lw=1.0, label="F mechanical brake", **L)
-    ax_f.axhline(0.0, color="0.5", lw=0.6)
-    ax_f.set_ylabel("force [kN]")
-    tw = _twin(ax_f, C_WHEEL)
-    _line(tw, t, g("P_wheel_W"), 1e-3, color=C_WHEEL, lw=0.9, alpha=0.8, label="P wheel", **L)
+
+def _run_traction(ax, t, g, L):
+    """(2) tractive effort (requested, motors, mechanical brake), power at the wheels on a twin axis."""
+    line(ax, t, g("F_req_N"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="F requested", **L)
+    line(ax, t, g("F_trac_N"), 1e-3, color=C_TRAC, lw=1.2, label="F traction motors", **L)
+    line(ax, t, g("F_mech_N"), 1e-3, color=C_MECH, lw=1.0, label="F mechanical brake", **L)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("force [kN]")
+    tw = twin(ax, C_WHEEL)
+    line(tw, t, g("P_wheel_W"), 1e-3, color=C_WHEEL, lw=0.9, alpha=0.8, label="P wheel", **L)
     tw.set_ylabel("wheel power [kW]")
-    _align_zero(ax_f, tw)
-    ax_f.set_title("tractive effort and power at the wheels")
-    _legend(ax_f, tw)
+    align_zero(ax, tw)
+    ax.set_title("tractive effort and power at the wheels")
+    legend(ax, tw)
 
-    # (3) diesel engine
-    _shade_off(ax_e, t, g("engine_on"))
-    _line(ax_e, t, g("P_eng_req_W"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="P required", **L)
-    _line(ax_e, t, g("P_eng_W"), 1e-3, color=C_ENG, lw=1.2, label="P actual", **L)
-    ax_e.set_ylabel("engine power [kW]")
-    tw = _twin(ax_e, C_NENG)
+
+def _run_engine(ax, t, g, L):
+    """(3) diesel engine power (required, actual), engine speed on a twin axis, engine off shaded."""
+    shade_off(ax, t, g("engine_on"))
+    line(ax, t, g("P_eng_req_W"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="P required", **L)
+    line(ax, t, g("P_eng_W"), 1e-3, color=C_ENG, lw=1.2, label="P actual", **L)
+    ax.set_ylabel("engine power [kW]")
+    tw = twin(ax, C_NENG)
     n_req = g("n_eng_req_rpm")
-    if _has_data(n_req):
-        _line(tw, t, n_req, color=C_NENG, lw=0.8, ls=":", label="speed demand", **L)
-    _line(tw, t, g("n_eng_rpm"), color=C_NENG, lw=1.0, label="engine speed", **L)
+    if has_data(n_req):
+        line(tw, t, n_req, color=C_NENG, lw=0.8, ls=":", label="speed demand", **L)
+    line(tw, t, g("n_eng_rpm"), color=C_NENG, lw=1.0, label="engine speed", **L)
     tw.set_ylabel("engine speed [rpm]")
     tw.set_ylim(bottom=0)
-    ax_e.set_title("diesel engine power and speed")
-    _legend(ax_e, tw)
+    ax.set_title("diesel engine power and speed")
+    legend(ax, tw)
 
-    # (4) battery
-    if has_batt:
-        p_dis, p_ch = g("P_batt_dis_max_W"), g("P_batt_ch_max_W")
-        if _has_data(p_dis):
-            _line(ax_b, t, p_dis, 1e-3, color="0.55", lw=0.8, ls=":", label="discharge limit", **L)
-        if _has_data(p_ch):
-            _line(ax_b, t, -p_ch, 1e-3, color="0.55", lw=0.8, ls="-.", label="charge limit", **L)
-        _line(ax_b, t, g("P_batt_W"), 1e-3, color=C_BATT, lw=1.2, label="P battery (>0 discharge)", **L)
-        ax_b.axhline(0.0, color="0.5", lw=0.6)
-        ax_b.set_ylabel("battery power [kW]")
-        tw = _twin(ax_b, C_SOC)
-        _line(tw, t, soc, 100.0, color=C_SOC, lw=1.4, label="battery SOC", **L)
-        tw.set_ylabel("SOC [%]")
-        ax_b.set_title("battery power and state of charge")
-        _legend(ax_b, tw)
 
-    # (5) DC bus
-    _line(ax_dc, t, g("P_trac_dc_req_W"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="traction required", **L)
-    _line(ax_dc, t, g("P_trac_dc_W"), 1e-3, color=C_TRAC, lw=1.2, label="traction available", **L)
-    _line(ax_dc, t, g("P_gen_dc_W"), 1e-3, color=C_ENG, lw=1.1, label="ENG (generator set)", **L)
+def _run_battery(ax, t, g, L):
+    """(4) battery power with its limits, state of charge on a twin axis."""
+    p_dis, p_ch = g("P_batt_dis_max_W"), g("P_batt_ch_max_W")
+    if has_data(p_dis):
+        line(ax, t, p_dis, 1e-3, color="0.55", lw=0.8, ls=":", label="discharge limit", **L)
+    if has_data(p_ch):
+        line(ax, t, -p_ch, 1e-3, color="0.55", lw=0.8, ls="-.", label="charge limit", **L)
+    line(ax, t, g("P_batt_W"), 1e-3, color=C_BATT, lw=1.2, label="P battery (>0 discharge)", **L)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("battery power [kW]")
+    tw = twin(ax, C_SOC)
+    line(tw, t, g("soc"), 100.0, color=C_SOC, lw=1.4, label="battery SOC", **L)
+    tw.set_ylabel("SOC [%]")
+    ax.set_title("battery power and state of charge")
+    legend(ax, tw)
+
+
+def _run_dc_bus(ax, t, g, L, has_batt):
+    """(5) DC-bus power split: traction, generator set (ENG), battery (ES), auxiliaries, resistor."""
+    line(ax, t, g("P_trac_dc_req_W"), 1e-3, color=C_REQ, lw=1.0, ls="--", label="traction required", **L)
+    line(ax, t, g("P_trac_dc_W"), 1e-3, color=C_TRAC, lw=1.2, label="traction available", **L)
+    line(ax, t, g("P_gen_dc_W"), 1e-3, color=C_ENG, lw=1.1, label="ENG (generator set)", **L)
     if has_batt:
-        _line(ax_dc, t, g("P_batt_W"), 1e-3, color=C_BATT, lw=1.1, label="ES (battery)", **L)
-    _line(ax_dc, t, g("P_aux_W"), 1e-3, color=C_AUX, lw=0.9, label="auxiliaries", **L)
+        line(ax, t, g("P_batt_W"), 1e-3, color=C_BATT, lw=1.1, label="ES (battery)", **L)
+    line(ax, t, g("P_aux_W"), 1e-3, color=C_AUX, lw=0.9, label="auxiliaries", **L)
     p_res = g("P_res_W")
-    if _has_data(p_res) and np.nanmax(np.abs(p_res)) > 0:
-        _line(ax_dc, t, p_res, 1e-3, color=C_RES, lw=0.9, label="braking resistor", **L)
-    ax_dc.axhline(0.0, color="0.5", lw=0.6)
-    ax_dc.set_ylabel("DC-bus power [kW]")
-    ax_dc.set_title("DC-bus power split (engine ENG / energy storage ES)" if has_batt
-                    else "DC-bus power split (engine ENG, no energy storage)")
-    _legend(ax_dc)
+    if has_data(p_res) and np.nanmax(np.abs(p_res)) > 0:
+        line(ax, t, p_res, 1e-3, color=C_RES, lw=0.9, label="braking resistor", **L)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel("DC-bus power [kW]")
+    ax.set_title("DC-bus power split (engine ENG / energy storage ES)" if has_batt
+                 else "DC-bus power split (engine ENG, no energy storage)")
+    legend(ax)
 
-    # (6) fuel
-    fuel = g("fuel_kg")
-    _line(ax_fuel, t, fuel, color=C_FUEL, lw=1.4, label="cumulative fuel", **L)
-    ax_fuel.set_ylabel("fuel [kg]")
-    ax_fuel.set_ylim(bottom=0)
-    rho = float(fuel_density_kg_per_l)
-    sec = ax_fuel.secondary_yaxis("right", functions=(lambda kg: kg / rho, lambda l: l * rho))
+
+def _run_fuel(ax, t, g, L, rho):
+    """(6) cumulative fuel in kg, litres on a secondary axis; the bottom panel carries the time axis."""
+    line(ax, t, g("fuel_kg"), color=C_FUEL, lw=1.4, label="cumulative fuel", **L)
+    ax.set_ylabel("fuel [kg]")
+    ax.set_ylim(bottom=0)
+    sec = ax.secondary_yaxis("right", functions=(lambda kg: kg / rho, lambda l: l * rho))
     sec.set_ylabel(f"fuel [l]  (ρ = {rho:g} kg/l)")
-    ax_fuel.set_title("fuel consumption")
-    ax_fuel.set_xlabel("time [min]")
-    if n:
+    ax.set_title("fuel consumption")
+    ax.set_xlabel("time [min]")
+    if t.size:
         span = max(t[-1] - t[0], 1e-3)
-        ax_fuel.set_xlim(0.0 if 0.0 <= t[0] <= 0.02 * span else t[0], t[0] + span)
+        ax.set_xlim(0.0 if 0.0 <= t[0] <= 0.02 * span else t[0], t[0] + span)
 
+
+def _run_title(title, t, g, rho, has_batt):
+    """The figure's title: duration, distance, fuel and whether there is a battery."""
     sup = title or "Run over time"
-    if n:
+    if t.size:
         sup += f"  —  {t[-1] - t[0]:.1f} min"
         s = g("s_m")
-        if _has_data(s):
+        if has_data(s):
             sup += f", {np.nanmax(s) / 1000:.2f} km"
-        if _has_data(fuel):
+        fuel = g("fuel_kg")
+        if has_data(fuel):
             f_end = fuel[np.isfinite(fuel)][-1]
             sup += f", fuel {f_end:.1f} kg = {f_end / rho:.1f} l"
         if not has_batt:
             sup += "  (no battery)"
-    fig.suptitle(sup)
-    return save_figure(fig, path)
+    return sup
 
 
 # ------------------------------------------------------------------------------------------ both
