@@ -38,22 +38,23 @@ def segment_value(s, offs, seg_s, seg_v, m):
 
 
 @jit
-def speed_limit_mps(s, m, duty, vmax):
-    return min(segment_value(s, duty.lim_offset, duty.lim_s_m, duty.lim_v_mps, m), duty.move_cap_mps[m], vmax)
+def speed_limit_mps(s, m, lim_offset, lim_s_m, lim_v_mps, cap, vmax):
+    """Static speed limit [m/s] at path position ``s`` of movement ``m``: the track's, the movement's cap
+    ``cap`` and the locomotive's ``vmax``, whichever is lowest."""
+    return min(segment_value(s, lim_offset, lim_s_m, lim_v_mps, m), cap, vmax)
 
 
 @jit
-def braking_need_mps2(s, v, m, duty):
+def braking_need_mps2(s, v, m, s_end, cap, lim_offset, lim_s_m, lim_v_mps):
     """Deceleration needed now to stop at the stop of move ``m`` or to meet every lower limit ahead, and
     whether the binding target is a stand (the stop, or a limit of zero: a closed stretch, which the train
-    must not enter by a step's overshoot either)."""
-    d_stop = duty.move_s_end_m[m] - s
+    must not enter by a step's overshoot either). ``s_end``: the stop [m]; ``cap``: the movement's cap."""
+    d_stop = s_end - s
     need = v * v / (2.0 * max(d_stop, 1e-9))
     to_stand = True
-    cap = duty.move_cap_mps[m]
-    for j in range(duty.lim_offset[m], duty.lim_offset[m + 1]):
-        d = duty.lim_s_m[j] - s
-        vj = min(duty.lim_v_mps[j], cap)
+    for j in range(lim_offset[m], lim_offset[m + 1]):
+        d = lim_s_m[j] - s
+        vj = min(lim_v_mps[j], cap)
         if d > 0.0 and v > vj:
             nj = (v * v - vj * vj) / (2.0 * d)
             if nj > need:
@@ -74,8 +75,10 @@ def train_control(t, s, v, mode, m, duty, loco, dt):
         a = (v_next - v) / dt
         return a, (ACCEL if a > 0.0 else (BRAKE if a < 0.0 else CRUISE)), False, v_next
     b = loco.service_decel_mps2
-    v_lim = speed_limit_mps(s, m, duty, loco.max_speed_mps)
-    need, to_stand = braking_need_mps2(s, v, m, duty)
+    cap = duty.move_cap_mps[m]
+    v_lim = speed_limit_mps(s, m, duty.lim_offset, duty.lim_s_m, duty.lim_v_mps, cap, loco.max_speed_mps)
+    need, to_stand = braking_need_mps2(s, v, m, duty.move_s_end_m[m], cap, duty.lim_offset, duty.lim_s_m,
+                                       duty.lim_v_mps)
     if v > 0.0 and (need >= b or (mode == BRAKE and need > 0.02 * b)):
         if to_stand:
             return -need, BRAKE, False, v_lim  # a stand at a point: exact deceleration
