@@ -99,9 +99,18 @@ def decide(params, state, obs):
     raise NotImplementedError("sim.control.decide is called from compiled code only")
 
 
+_REGISTERED: dict = {}  # parameters class -> its decide, filled at import time by the strategies' modules
+
+
 def register_decision(params_class, fn):
     """Make ``decide`` call the compiled ``fn(params, state, obs) -> Decision`` for parameters of the
     NamedTuple class ``params_class``. Returns ``fn``."""
+    if _REGISTERED.get(params_class) is fn:
+        return fn
+    if params_class in _REGISTERED:
+        raise ValueError(f"{params_class.__name__} already has a decision: {_REGISTERED[params_class].__name__}")
+    _REGISTERED[params_class] = fn
+
     @overload(decide)
     def _decide_for(params, state, obs):
         if getattr(params, "instance_class", None) is params_class:
@@ -122,6 +131,14 @@ def setpoint_decide(params, state, obs):
 
 
 register_decision(NoParameters, setpoint_decide)
+
+
+def check_parameters(controller) -> None:
+    """A TypeError naming the controller unless its parameters' class has a registered decision."""
+    cls = type(controller.parameters())
+    if cls not in _REGISTERED:
+        raise TypeError(f"controller {getattr(controller, 'name', controller)!r}: its parameters "
+                        f"({cls.__name__}) have no registered decision (sim.control.register_decision)")
 
 
 def has_python_side(controller) -> bool:

@@ -16,7 +16,7 @@ import numpy as np
 
 from sim.cases.duties import KIND_DISTANCE
 from sim.channels import N_CHANNELS
-from sim.control import has_python_side
+from sim.control import check_parameters, has_python_side
 from sim.driver import STALL_S, ideal_arrivals
 from sim.numba_cache import cached_njit
 from sim.plant import plant_of, plant_step
@@ -122,6 +122,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
         raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
     if log_every < 1:
         raise ValueError(f"log_every must be >= 1, got {log_every!r}")
+    check_parameters(controller)
     wall0 = time.perf_counter()
     d = duty.arrays
     ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == KIND_DISTANCE else np.zeros(0)

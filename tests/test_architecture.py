@@ -72,3 +72,31 @@ def test_the_studies_take_their_strategies_from_the_registry():
     assert set(compare.RULES) | set(compare.ON_BASELINE) == set(registry.names("rule"))
     with pytest.raises(ValueError, match="unknown strategy 'nope'"):
         registry.get("nope")
+
+
+def test_a_controller_without_a_registered_decision_is_a_clear_error(hybrid744):
+    """The compiled switch picks the decision by the parameters' class; an unregistered class is caught
+    before anything compiles, with the class named."""
+    from typing import NamedTuple
+
+    import numpy as np
+
+    from sim.cases import load_duty
+    from sim.simulator import simulate
+
+    class Unknown(NamedTuple):
+        x: float
+
+    class Stray:
+        name = "stray"
+
+        def parameters(self):
+            return Unknown(1.0)
+
+        def initial_state(self):
+            return np.zeros(1)
+
+        def engine_on_at_start(self):
+            return False
+    with pytest.raises(TypeError, match="Unknown.*no registered decision"):
+        simulate(hybrid744, load_duty(ROOT / "cases" / "duties" / "duty5.toml"), Stray())
