@@ -3,7 +3,8 @@ take their names, their order and how to run them from here.
 
 A strategy is of one *family*, which says how a study runs it:
 
-* ``rule``: a controller made for a vehicle by ``make(vehicle, **options)`` and simulated as it is (the
+* ``rule``: a controller made for a vehicle by its class's ``for_vehicle(vehicle, **options)`` (imported
+  when first asked for, so that naming strategies compiles nothing) and simulated as it is (the
   paper's rules; any strategy that decides from what the locomotive sees);
 * ``plan``: an offline optimum over the duty, replayed in the simulator by the plan follower (``nlp``,
   ``dp``);
@@ -15,42 +16,26 @@ same way. Entries are listed in the order the reports show them.
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
-from typing import Callable
 
 
 @dataclass(frozen=True)
 class Strategy:
     name: str
     family: str                  # "rule", "plan", "mpc" or "bound"
-    summary: str                 # one line for --help and the reports
-    make: Callable | None = None  # rule family: make(vehicle, **options) -> controller (``sim.control``)
-    needs_battery: bool = True
+    summary: str                 # what it is, in one line
+    controller: str | None = None  # rule family: "module:Class" whose for_vehicle(vehicle, **options) makes it
     on_baseline: bool = False    # ``ems compare`` runs it on the baseline (conventional) vehicle
-
-
-def _conventional(vehicle, **options):
-    from ems.rules.conventional import Conventional
-    return Conventional.for_vehicle(vehicle, **options)
-
-
-def _diesel_preferred(vehicle, **options):
-    from ems.rules.hybrid import DieselPreferred
-    return DieselPreferred.for_vehicle(vehicle, **options)
-
-
-def _battery_preferred(vehicle, **options):
-    from ems.rules.hybrid import BatteryPreferred
-    return BatteryPreferred.for_vehicle(vehicle, **options)
 
 
 STRATEGIES: dict[str, Strategy] = {s.name: s for s in (
     Strategy("conventional", "rule", "diesel 744: load following, 15 min idle, then engine stop (paper V.B)",
-             _conventional, needs_battery=False, on_baseline=True),
+             "ems.rules.conventional:Conventional", on_baseline=True),
     Strategy("diesel-preferred", "rule", "hybrid: the engine follows the demand, the battery covers its ramp "
-             "(paper V.B)", _diesel_preferred),
+             "(paper V.B)", "ems.rules.hybrid:DieselPreferred"),
     Strategy("battery-preferred", "rule", "hybrid: the engine charges at its best point below 50 % SOC "
-             "(paper V.B)", _battery_preferred),
+             "(paper V.B)", "ems.rules.hybrid:BatteryPreferred"),
     Strategy("mpc", "mpc", "receding-horizon QP (OSQP) over the duty's preview"),
     Strategy("nlp", "plan", "fuel-optimal split by NLP (CasADi, IPOPT), replayed"),
     Strategy("dp", "plan", "fuel-optimal split by dynamic programming, replayed"),
@@ -93,7 +78,8 @@ def make_controller(name: str, vehicle=None, **options):
         raise ValueError(f"strategy {name!r} is not a rule; it is run by ems optimize or the MPC")
     if vehicle is None:
         raise ValueError(f"strategy {name!r} needs the vehicle")
-    return s.make(vehicle, **options)
+    module, cls = s.controller.split(":")
+    return getattr(importlib.import_module(module), cls).for_vehicle(vehicle, **options)
 
 
 def on_baseline() -> tuple[str, ...]:

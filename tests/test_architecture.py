@@ -19,24 +19,21 @@ def _modules():
             yield ".".join(parts[:-1] if parts[-1] == "__init__" else parts), path
 
 
-def _imports(path: Path, name: str) -> set[str]:
-    """Project modules that ``path`` imports, anywhere in it."""
+def _imports(path: Path) -> set[str]:
+    """Project modules that ``path`` imports, anywhere in it (the project imports absolutely only)."""
     out = set()
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
-            out.add(base)
-            out.update(f"{base}.{a.name}" for a in node.names)
+            assert node.level == 0, f"{path}: relative import of {node.module!r}"
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
     return {m for m in out if m.split(".")[0] in ("sim", "ems")}
 
 
 MODULES = dict(_modules())
-GRAPH = {name: {m for m in _imports(path, name) if m in MODULES and m != name} for name, path in MODULES.items()}
+GRAPH = {name: {m for m in _imports(path) if m in MODULES and m != name} for name, path in MODULES.items()}
 
 
 def test_sim_never_imports_ems():
@@ -45,26 +42,44 @@ def test_sim_never_imports_ems():
     assert not offenders, offenders
 
 
-def test_no_import_cycles():
-    """Depth-first search for a back edge; a package's ``__init__`` re-exporting its own modules is not a
-    cycle of two modules' logic, so edges from a package to its own sub-modules are left out."""
-    def deps(name):
-        return {m for m in GRAPH[name] if not m.startswith(name + ".")}
+def find_cycle(graph: dict) -> list | None:
+    """A cycle of the import graph as a list of modules (first == last), or None. A package's edges to its
+    own sub-modules (an ``__init__`` re-exporting them) are left out: they are no cycle of two modules'
+    logic."""
     state, path = {}, []
 
     def visit(n):
         state[n] = "open"
         path.append(n)
-        for m in deps(n):
+        for m in sorted(d for d in graph[n] if not d.startswith(n + ".")):
             if state.get(m) == "open":
-                raise AssertionError("import cycle: " + " -> ".join(path[path.index(m):] + [m]))
+                return path[path.index(m):] + [m]
             if m not in state:
-                visit(m)
+                found = visit(m)
+                if found:
+                    return found
         path.pop()
         state[n] = "done"
-    for n in sorted(GRAPH):
+        return None
+    for n in sorted(graph):
         if n not in state:
-            visit(n)
+            found = visit(n)
+            if found:
+                return found
+    return None
+
+
+def test_no_import_cycles():
+    assert find_cycle(GRAPH) is None, " -> ".join(find_cycle(GRAPH))
+
+
+def test_the_cycle_search_finds_a_cycle_round_three_modules():
+    """The check above can fail: the old sweep <-> sweep_figures cycle, and one round three modules; a
+    package re-exporting its own sub-module is not one."""
+    assert find_cycle({"ems.sweep": {"ems.sweep_figures"}, "ems.sweep_figures": {"ems.sweep"}}) == \
+        ["ems.sweep", "ems.sweep_figures", "ems.sweep"]
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"sim": {"sim.plant"}, "sim.plant": {"sim"}}) is None
 
 
 def test_the_studies_take_their_strategies_from_the_registry():
