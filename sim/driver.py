@@ -23,6 +23,7 @@ STALL_S = 600.0  # a train standing this long where the control wants it to move
                  # than any start of a heavy train, shorter than a shift's patience)
 
 jit = cached_njit()
+inline = cached_njit(inline="always")  # called once per step with the whole duty: inlined, no call
 
 
 @jit
@@ -62,7 +63,7 @@ def braking_need_mps2(s, v, m, s_end, cap, lim_offset, lim_s_m, lim_v_mps):
     return need, to_stand
 
 
-@jit
+@inline
 def train_control(t, s, v, mode, m, duty, loco, dt):
     """Acceleration the control asks for and its mode.
 
@@ -96,7 +97,7 @@ def train_control(t, s, v, mode, m, duty, loco, dt):
     return min(loco.max_accel_mps2, (v_lim - v) / dt), ACCEL, False, v_lim
 
 
-@jit
+@inline
 def train_of_move(t, m, duty):
     """(hauled wagon mass [kg], wagon type index, vehicles in the train, grade offset helper)."""
     if duty.kind == KIND_TRACE:
@@ -107,7 +108,7 @@ def train_of_move(t, m, duty):
     return duty.move_wagon_kg[m], duty.move_wagon_type[m], 1.0 + duty.move_wagons[m]
 
 
-@jit
+@inline
 def grade_at(t, s, m, duty):
     """Effective grade [per mille] in the direction of travel."""
     if duty.kind == KIND_TRACE:

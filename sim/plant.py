@@ -159,11 +159,12 @@ def advance(st, tr, mo, gs, pw, awake, aux, m, mode, s1, on, duty_done, v0, p_ba
     st[S_PEAK_CH] = max(st[S_PEAK_CH], -p_batt)
 
 
-@jit
+@stage
 def plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt):
     """Advance the state ``st`` by ``dt``; accumulate energies in ``acc``; write the channels in ``row``.
     ``cp`` and ``cs`` are the controller's parameters and state (``sim.control.decide``). Returns False
-    when the run is over (finished or failed; see ``S_STATUS``)."""
+    when the run is over (finished or failed; see ``S_STATUS``). Inlined into the time loop
+    (``sim.simulator.run_segment``): a call would reference-count every array of its arguments each step."""
     loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi = plant
     t0, v0, u_dc, soc = st[S_T], st[S_V], st[S_U_DC], st[S_SOC]
     engine_on0 = st[S_ENGINE_ON] != 0.0
