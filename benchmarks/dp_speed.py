@@ -10,8 +10,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ems.optimal.bound import lower_bound  # noqa: E402
-from ems.optimal.demand import reference_demand  # noqa: E402
+from ems.optimal.bound import reference_bound  # noqa: E402
+from ems.optimal.demand import demand_from_run, reference_run  # noqa: E402
 from ems.optimal.dp import solve  # noqa: E402
 from sim.cases.duties import load_duty  # noqa: E402
 from sim.cases.vehicles import load_vehicle  # noqa: E402
@@ -24,11 +24,12 @@ def main():
     ap.add_argument("--duty", default=str(ROOT / "cases/duties/duty5.toml"))
     args = ap.parse_args()
     vehicle = load_vehicle(args.vehicle)
-    demand = reference_demand(vehicle, load_duty(args.duty), 1.0)
+    reference = reference_run(vehicle, load_duty(args.duty))
+    demand = demand_from_run(reference, 1.0)
     dp_s, b_s = [], []
     for i in range(args.repeats):
         plan = solve(vehicle, demand)
-        b = lower_bound(vehicle, demand)
+        b = reference_bound(reference)
         dp_s.append(plan.solve_s)
         b_s.append(b.solve_s)
         print(f"run {i + 1}: DP {plan.solve_s:.1f} s ({plan.grid}, {plan.fuel_soc_corrected_kg:.3f} kg at the start SOC), "

@@ -1,10 +1,10 @@
-"""The global reference (DP) and the certified lower bound against each other, the NLP and the rules."""
+"""The global reference (DP) against the bound, the NLP and the rules (the bound itself: ``tests/test_bound.py``)."""
 import itertools
 
 import numpy as np
 import pytest
 
-from ems.optimal.bound import lower_bound
+from ems.optimal.bound import run_bound
 from ems.optimal.demand import Demand
 from ems.optimal.dp import DpOptions, solve
 
@@ -12,13 +12,13 @@ DP_GRID_TOL = 0.002  # the DP's grid error: 601 -> 1201 SOC points moves its fue
 
 
 def test_bound_below_dp_below_nlp_below_rules_on_every_duty(plans, hybrid744):
-    """On the reference trajectory of every duty, at the start SOC: bound <= DP <= NLP <= each rule, the
-    DP within its grid error."""
-    for name, (plan, _, _, rules) in plans.items():
+    """On every duty: the NLP plan's replay burns at least the bound of its own trajectory and end SOC (no
+    tolerance: a bound); on the reference trajectory at the start SOC, DP <= NLP <= each rule, the DP within
+    its grid error."""
+    for name, (plan, replay, _, rules) in plans.items():
         demand = plan.demand
-        b = lower_bound(hybrid744, demand).lower_bound_kg
+        assert run_bound(replay).lower_bound_kg <= replay.summary()["fuel_kg"], name
         d = solve(hybrid744, demand).fuel_soc_corrected_kg
-        assert b <= d * (1 + DP_GRID_TOL), (name, b, d)
         assert d <= plan.fuel_kg * (1 + DP_GRID_TOL), (name, d, plan.fuel_kg)
         for rule, s in rules.items():
             assert plan.fuel_kg <= s["fuel_kg"] * (1 + DP_GRID_TOL), (name, rule)
@@ -73,13 +73,6 @@ def test_dp_grid_refinement_moves_the_fuel_little(plans, hybrid744):
     assert abs(b / a - 1) < 0.002, (a, b)
 
 
-def test_a_coarser_bound_is_lower(plans, hybrid744):
-    """Merging intervals keeps the relaxation a bound and weakens it (ems.optimal.bound): block 10 <= block 5."""
-    demand = plans["duty5"][0].demand
-    b10, b5 = (lower_bound(hybrid744, demand, block=m).lower_bound_kg for m in (10, 5))
-    assert b10 <= b5 * (1 + 1e-9)
-
-
 def test_cli_dp_and_bound_json(tmp_path, capsys):
     """``ems optimize --method dp|bound --json`` keys; the DP's plan is replayed in the simulator."""
     import json
@@ -99,4 +92,7 @@ def test_cli_dp_and_bound_json(tmp_path, capsys):
     b = json.loads(capsys.readouterr().out)
     for key in ("lower_bound_kg", "status", "solve_s"):
         assert key in b
+    # the DP's model (1-s means, the operating line) sits above the bound of its trajectory on every shipped
+    # duty (2-8 %), which no proof says it must: a sanity check with the DP's grid error as its tolerance
     assert b["lower_bound_kg"] <= dp["fuel_soc_corrected_kg"] * 1.002
+    assert b["certified"] is False and b["not_proved"]

@@ -102,10 +102,13 @@ def _cmd_dp_or_bound(args):
 
 
 def _bound(args, vehicle, duty, demand):
-    """The certified lower bound (LP): its report and line of text."""
-    from ems.optimal.bound import lower_bound
-    b = lower_bound(vehicle, demand)
-    report = {"method": "bound", "lower_bound_kg": b.lower_bound_kg, "status": b.status, "solve_s": b.solve_s}
+    """The lower bound of the reference trajectory (``ems.optimal.bound``): its report and line of text."""
+    from ems.optimal.bound import reference_bound
+    from ems.optimal.demand import reference_run
+    b = reference_bound(reference_run(vehicle, duty))
+    report = {"method": "bound", "lower_bound_kg": b.lower_bound_kg, "status": b.status, "solve_s": b.solve_s,
+              "certified": b.certified, "not_proved": list(b.not_proved), "trajectory": b.trajectory,
+              "price_kg_per_kWh": b.price_kg_per_kWh}
     return report, f"lower bound {b.lower_bound_kg:.3f} kg ({b.status}, {b.solve_s:.1f} s)"
 
 

@@ -1,62 +1,66 @@
-"""A lower bound on the fuel of a duty: a linear relaxation solved by HiGHS (``scipy.optimize.linprog``).
+"""A lower bound on the fuel of any split of one run's trajectory: a Lagrangian dual, step by step.
 
-Why not qpsolvers: with quadratic losses replaced by tangent cuts the relaxation is a linear programme, and
-qpsolvers hands HiGHS a (zero) Hessian, which sends it to its QP solver, more than an order of magnitude
-slower than the LP path that ``linprog(method="highs")`` takes (same HiGHS library).
+The data are the run's (``ems.optimal.bound_demand``): at every plant step ``k`` (``dt``, 0.1 s) the traction
+power ``d_k`` and the aux ``a_k`` every split of that trajectory must at least supply, and the compressor
+energy it needs. A split chooses at every step whether the engine runs (``u_k``) and the generator set's DC
+power ``P_k``; the battery takes the rest, ``b_k = d_k + a_k + cool_k - P_k (+ dissipation)``, and the stored
+energy must end where the run's ends: ``sum_k i(b_k) dt = E_0 - E_end``, ``i`` the internal power.
 
-Same demand as ``ems.optimal.nlp`` and ``ems.optimal.dp`` (``ems.optimal.demand``: the reference trajectory, interval by interval).
-Variables per interval: generator set DC power ``P``, fuel rate ``f``, battery terminal power ``b``, battery
-internal power ``i`` (what leaves the stored energy), dissipated power ``r`` (resistor or mechanical
-brakes); stored energy ``E`` at the interval boundaries. Minimise ``sum f dt`` subject to
+Relaxing that to "at most the run's stored energy", pricing it at ``lambda >= 0`` [kg/J] and dropping the
+SOC window gives, for every ``lambda >= 0``,
 
-1. ``f >= a_j + c_j P`` for 24 of the segments of the lower convex envelope of the generator set's steady
-   fuel curve *including the engine-off point* (0 kW, 0 kg/s) (a subset of its lines lies below it);
-2. ``b = P_trac + P_aux,base - P + r`` (the bus), ``0 <= r <= resistor + electric braking on offer``;
-3. ``i >= b + (R / U_max^2)(2 b_j b - b_j^2)`` for tangent points ``b_j`` (tangents of ``b + R b^2 / U_max^2``);
-4. ``E_{k+1} = E_k - i_k dt``, ``E`` within the SOC window, ``E_N = E_0`` (or a window around it);
-5. ``-max_soc P_ch,max <= b <= max_soc P_dis,max`` and ``0 <= P <= P_max``.
+    L(lambda) = min over u, P of sum_k [fuel_k + lambda i_k dt] - lambda (E_0 - E_end) <= fuel of every split
 
-Why every run the simulator can make on this trajectory is feasible here, so that the optimum is a bound:
+(weak duality: every split that ends at ``E_end`` is feasible for the inner minimum and adds nothing; the
+estimates below are lower ones, which is what a non-negative price needs). The
+inner minimum separates into steps, but for the engine cooling, which the plant takes from the PREVIOUS
+step's engine state (``sim.sources.aux_demand``): a two-state recursion over the engine's state carries
+that. ``bound`` maximises ``L`` over ``lambda`` (it is concave; bisection on its subgradient, the stored
+energy used minus the run's) and returns the largest value found: each value is a bound by itself.
 
-* fuel: whatever the engine does within an interval (off, idling, any power, switching), its mean fuel
-  rate is at least the convex envelope at its mean power: the envelope lies below the fuel curve and the
-  off point, and a convex function of the mean is at most the mean of the function (Jensen);
-* battery: with current ``I`` the stored energy falls by ``U_oc I dt`` = ``(b + R I^2) dt`` (eqs. 11-12);
-  since the terminal voltage never exceeds ``U_max = n_s * cell_max_V`` (the window ``power_limits_W``
-  keeps), ``I^2 >= b^2 / U_max^2``; tangents of a convex function lie below it; so the true internal power
-  satisfies 3;
-* the bus balance is the simulator's, with the engine-cooling aux dropped (it is >= 0, so dropping it only
-  lowers the bound), and the starter energy, ramps, minimum on-times and start costs dropped (each only
-  adds fuel or constraints);
-* the battery power limits of every SOC lie inside the limits of 5.
+What each term rests on:
 
-Merging ``block`` intervals into one (their means) keeps it a bound: the fuel envelope and the loss are
-convex, so the mean of each over a block is at least its value at the block's mean power (Jensen); the
-energy balance is linear; the limits of the mean lie within the means of the limits; the SOC window is
-then imposed at the blocks' boundaries only. It is weaker, and much faster.
+* fuel: a running step burns at least ``F(P)``, the convex envelope of the generator set's least steady fuel
+  for its DC output at any speed (``ems.optimal.envelopes``, proved for the sampled map); an idling engine
+  burns ``F(0)``, the least no-load fuel; a stopped one nothing;
+* battery: with current ``I`` the stored energy falls by ``U_oc I dt = (b + R I^2) dt`` (eqs. 11-12), and
+  ``|I|`` for a terminal power is largest at the least open-circuit voltage, so ``i(b) >= l(b)``, the
+  internal power at the largest open-circuit voltage ``U`` (exact, no tangents); ``b`` is within the largest
+  discharge and charge powers of any SOC (``power_range_W``); a surplus beyond the charge limit goes to
+  the resistor or the brakes at no cost;
+* cooling: the fan draws ``fan_min + (fan_max - fan_min) clip(P_eng / P_rated, 0, 1)`` after a running step,
+  with ``P_eng >= P`` in a quasi-static step: the constant part enters the next step's bus exactly (the
+  recursion's state), the load part ``c1 P`` at least at the least slope ``l'`` of the next step's range;
+* compressor: its least energy enters some step's bus, at least at the least slope of ``l``;
+* the SOC window, starts and their spin-up, ramps, minimum on- and off-times, the tm fans' braking share:
+  dropped, which only lowers the bound.
 
-Approximations that make it only approximately a bound: the demand is that of one trajectory (the
-reference run's; another trajectory has another bound), taken as interval means (within an interval a
-varying battery power has more loss than its mean, so the means only lower the bound: still valid).
-The fuel envelope is computed on a fine grid of the curve (2001 powers); between grid points the curve is
-piecewise smooth, and the envelope's chords lie below its convex hull to within that resolution.
+Not proved: the QUASI-STATIC generator set. A step in which the rotor slows gives the generator kinetic
+energy beyond what the engine delivers, so its fuel may lie below the steady curve; the rotor holds at
+most ``J (omega_max^2 - omega_idle^2) / 2`` (188 kJ, about 12 g of fuel for the 744's C15), which it got
+from fuel when it sped up, but the bound does not prove that the trade never pays. So the figure is called
+a lower bound, not certified (``Bound.certified`` is False and ``Bound.not_proved`` says why).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.optimize import linprog
 
-from ems.optimal.casadi_plant import lower_convex_hull
-from ems.optimal.demand import Demand
+from ems.optimal.bound_demand import BoundDemand, bound_demand
+from ems.optimal.envelopes import fuel_lines
 from sim import xp_numpy
 from sim.backend import on
 from sim.components import battery as bat_eq
+from sim.numba_cache import cached_njit
+from sim.state import E_AUX_UNSERVED
 
-HIGHS_STATUS = {1: "iteration_limit", 2: "infeasible", 3: "unbounded", 4: "numerical_difficulties"}
+NOT_PROVED = ("quasi-static generator set: the rotor's kinetic energy (at most J (w_max^2 - w_idle^2) / 2) may "
+              "lower a slowing step's fuel below the steady curve",)
+BISECTIONS = 40
+
+jit = cached_njit()
 
 
 class BoundError(RuntimeError):
@@ -70,104 +74,210 @@ class Bound:
     lower_bound_kg: float
     status: str
     solve_s: float
-    p_gen_W: np.ndarray
-    soc: np.ndarray
+    trajectory: str = ""
+    soc_end: float = float("nan")
+    price_kg_per_kWh: float = float("nan")   # the stored energy's price at the best lambda
+    gap_J: float = float("nan")              # stored energy used at that lambda minus the run's (0 at the optimum)
+    certified: bool = False
+    not_proved: tuple = field(default=NOT_PROVED)
 
 
-def fuel_envelope_segments(vehicle, n=2001, segments=24):
-    """(intercepts [kg/s], slopes [kg/J]) of the lower convex envelope of the steady fuel curve and the
-    engine-off point (0, 0)."""
-    from sim.components.genset import charging_points
-    pts = charging_points(vehicle.engine, vehicle.generator, n=n)
-    x = np.concatenate([[0.0], pts.p_dc_W])
-    y = np.concatenate([[0.0], pts.fuel_kgps])
-    keep = lower_convex_hull(x, y)
-    xv, yv = x[keep], y[keep]
-    slopes = np.diff(yv) / np.diff(xv)
-    intercepts = yv[:-1] - slopes * xv[:-1]
-    # a subset of the envelope's lines is a function below it (still a bound); keep about `segments`
-    pick = np.unique(np.round(np.linspace(0, len(slopes) - 1, min(segments, len(slopes)))).astype(int))
-    return intercepts[pick], slopes[pick], float(pts.p_dc_W[-1])
+class _Battery:
+    """``l(b)`` and its slope at the largest open-circuit voltage; the terminal power range of any SOC."""
+
+    def __init__(self, bat):
+        self.u = float(np.max(on(bat_eq.open_circuit_V, xp_numpy)(np.asarray(bat.ocv_soc), bat)))
+        self.r = float(on(bat_eq.resistance_ohm, xp_numpy)(bat))
+        i_ch = bat.max_charge_current_A
+        self.b_lo = -(self.u * i_ch + self.r * i_ch * i_ch)
+        self.b_hi = min(self.u * bat.max_discharge_current_A, self.u * self.u / (4.0 * self.r))
+
+    def internal(self, b):
+        return self.u * 2.0 * b / (self.u + np.sqrt(np.maximum(self.u * self.u - 4.0 * self.r * b, 0.0)))
+
+    def slope(self, b):
+        return self.u / np.sqrt(np.maximum(self.u * self.u - 4.0 * self.r * b, 1e-30))
+
+    def power_for_slope(self, s):
+        """The terminal power at which ``l'`` equals ``s`` (> 0)."""
+        return (self.u * self.u - (self.u / s) ** 2) / (4.0 * self.r)
 
 
-def aggregate(demand: Demand, block: int) -> Demand:
-    """The demand in blocks of ``block`` intervals (means; the last block padded with standstill)."""
-    if block <= 1:
-        return demand
-    n = int(np.ceil(demand.n / block))
-    pad = n * block - demand.n
+def _on_cost(b0, lam, bt, xv, yv, c1s):
+    """Least ``F(P) + c1s P + lambda l(b0 - P)`` [kg/s] over ``P`` in [0, P_max] (``F`` piecewise linear and
+    convex with vertices ``(xv, yv)``; ``b0``, ``c1s`` arrays), with ``b = b0 - P`` kept within the battery's
+    range (a surplus beyond its charge limit is dissipated; a ``P`` that leaves ``b`` above its discharge
+    limit is not allowed). Exact: on each piece the function is convex (``lambda >= 0``), least at an end or
+    where its slope is zero. Returns (cost, P [W], l(b) [W])."""
+    best = np.full(b0.shape, np.inf)
+    arg_p = np.zeros(b0.shape)
+    p_feasible = np.maximum(b0 - bt.b_hi, 0.0)
+    for x0, x1, y0, y1 in zip(xv[:-1], xv[1:], yv[:-1], yv[1:], strict=True):
+        f_slope = (y1 - y0) / (x1 - x0)
+        lo = np.maximum(x0, p_feasible)
+        ok = lo <= x1
+        cands = [lo, np.full(b0.shape, x1)]
+        if lam > 0.0:
+            s = np.maximum((f_slope + c1s) / lam, 1e-3)
+            cands.append(np.clip(b0 - bt.power_for_slope(s), lo, x1))
+        for p in cands:
+            cost = y0 + (p - x0) * f_slope + c1s * p + lam * bt.internal(np.maximum(b0 - p, bt.b_lo))
+            better = ok & (cost < best)
+            best = np.where(better, cost, best)
+            arg_p = np.where(better, p, arg_p)
+    return best, arg_p, bt.internal(np.maximum(b0 - arg_p, bt.b_lo))
 
-    def mean(x, fill=0.0):
-        return np.concatenate([x, np.full(pad, fill)]).reshape(n, block).mean(axis=1)
-    aux_fill = float(demand.p_aux_base_W[-1])
-    return Demand(dt_s=demand.dt_s * block, t_s=np.arange(n) * demand.dt_s * block, p_trac_W=mean(demand.p_trac_W),
-                  p_aux_base_W=mean(demand.p_aux_base_W, aux_fill), p_trac_max_W=mean(demand.p_trac_max_W),
-                  v_mps=mean(demand.v_mps), duration_s=demand.duration_s, reference=demand.reference)
+
+@jit
+def _two_state(c_off, c_on):
+    """Least total over engine-state sequences of per-step costs ``c_off[k, prev]``, ``c_on[k, prev]`` (prev:
+    the engine's state in step k - 1, either at the start). Returns (total, state per step)."""
+    n = c_off.shape[0]
+    j0, j1 = 0.0, 0.0
+    choice = np.zeros((n, 2), dtype=np.int8)   # best previous state for (step, state)
+    for k in range(n):
+        a, b = j0 + c_off[k, 0], j1 + c_off[k, 1]
+        n0 = a if a <= b else b
+        choice[k, 0] = 0 if a <= b else 1
+        a, b = j0 + c_on[k, 0], j1 + c_on[k, 1]
+        n1 = a if a <= b else b
+        choice[k, 1] = 0 if a <= b else 1
+        j0, j1 = n0, n1
+    state = np.zeros(n, dtype=np.int8)
+    s = 0 if j0 <= j1 else 1
+    for k in range(n - 1, -1, -1):
+        state[k] = s
+        s = choice[k, s]
+    return min(j0, j1), state
 
 
-def lower_bound(vehicle, demand: Demand, *, soc_end_window: float = 0.0, tangents: int = 15,
-                block: int = 5) -> Bound:
-    """Solve the relaxation; ``soc_end_window``: the final SOC may differ from the start by this much;
-    ``block``: intervals merged into one (means; still a bound, see ``aggregate``)."""
-    bat = vehicle.battery
-    if not bat.present:
+class _Dual:
+    """``L(lambda)`` of one trajectory (module docstring)."""
+
+    def __init__(self, vehicle, dem: BoundDemand):
+        aux, eng = vehicle.aux, vehicle.engine
+        self.dem, self.dt, self.bt = dem, dem.sim_dt_s, _Battery(vehicle.battery)
+        fl = fuel_lines(vehicle, dem.sim_dt_s)
+        self.xv, self.yv = _vertices(fl)
+        self.c0 = aux.eng_fan_min_W
+        self.c1 = (aux.eng_fan_max_W - aux.eng_fan_min_W) / eng.rated_power_W * min(1.0, eng.rated_power_W / fl.p_max_W)
+        base = dem.d_W + dem.a_W
+        short = base - fl.p_max_W - self.bt.b_hi
+        if np.any(short > 0.0):
+            k = int(np.argmax(short))
+            raise BoundError("infeasible", f"at step {k} {dem.trajectory} needs {short[k] / 1e3:.0f} kW more than "
+                                           "the engine and the battery can give together")
+        self.base = base
+        # a power added to a step's bus costs at least l' of the least battery power that step can have, or
+        # nothing where that step may be dissipating a surplus (rounded down: steps with equal slopes share work)
+        low = base - fl.p_max_W - aux.eng_fan_max_W
+        nxt = np.concatenate([low[1:], low[-1:]])
+        self.slope_next = np.where(nxt < self.bt.b_lo, 0.0, np.floor(self.bt.slope(nxt) * 1e2) / 1e2)
+        self.slope_max = float(self.bt.slope(self.bt.b_hi))
+        free = aux.compressor_W * self.dt * np.count_nonzero(base - fl.p_max_W - aux.compressor_W < self.bt.b_lo)
+        self.compressor_J = max(dem.compressor_J - free, 0.0)
+        self.compressor_slope = float(self.bt.slope(self.bt.b_lo - aux.compressor_W))
+        self.target_J = (dem.soc0 - dem.soc_end) * vehicle.battery.capacity_J
+
+    def __call__(self, lam):
+        """(L(lambda) [kg], its subgradient: stored energy the minimiser uses minus the run's [J])."""
+        dt, bt, n = self.dt, self.bt, len(self.base)
+        c_off, c_on = np.empty((n, 2)), np.empty((n, 2))
+        x_off, x_on = np.empty((n, 2)), np.empty((n, 2))   # what each choice adds to the subgradient [W]
+        slope = self.slope_next if lam >= 0.0 else np.full(n, self.slope_max)
+        for prev in (0, 1):
+            b0 = self.base + self.c0 * prev
+            i = bt.internal(np.maximum(b0, bt.b_lo))
+            c_off[:, prev] = np.where(b0 <= bt.b_hi, lam * i * dt, np.inf)
+            x_off[:, prev] = i
+            cost, p, i = _on_cost_steps(b0, lam, bt, self.xv, self.yv, lam * self.c1 * slope)
+            c_on[:, prev] = cost * dt
+            x_on[:, prev] = i + self.c1 * slope * p
+        total, state = _two_state(c_off, c_on)
+        k, prev = np.arange(n), np.concatenate([[0], state[:-1]]).astype(int)
+        used = float(np.sum(np.where(state == 1, x_on[k, prev], x_off[k, prev])) * dt)
+        comp = self.compressor_J * (self.compressor_slope if lam >= 0.0 else self.slope_max)
+        return total + lam * (comp - self.target_J), used + comp - self.target_J
+
+
+def _on_cost_steps(b0, lam, bt, xv, yv, c1s):
+    """``_on_cost`` per step; steps with equal data are computed once."""
+    uniq, inverse = np.unique(np.stack([b0, c1s]), axis=1, return_inverse=True)
+    cost, p, i = _on_cost(uniq[0], lam, bt, xv, yv, uniq[1])
+    inverse = inverse.ravel()
+    return cost[inverse], p[inverse], i[inverse]
+
+
+def lower_bound(vehicle, dem: BoundDemand) -> Bound:
+    """Maximise ``L(lambda)`` (module docstring) for the trajectory ``dem`` (``bound_demand``)."""
+    if not vehicle.battery.present:
         raise BoundError("input", f"vehicle {vehicle.name!r} has no battery")
     t0 = time.perf_counter()
-    demand = aggregate(demand, block)
-    n, dt = demand.n, demand.dt_s
-    a, c, p_max = fuel_envelope_segments(vehicle)
-    soc_grid = np.linspace(bat.soc_min, bat.soc_max, 181)
-    p_dis, p_ch = on(bat_eq.power_limits_W, xp_numpy)(soc_grid, dt, bat)
-    b_lo, b_hi = -float(np.max(p_ch)), float(np.max(p_dis))
-    r_ohm = bat.n_series * bat.cell_resistance_ohm / bat.n_parallel
-    k_loss = r_ohm / (bat.n_series * bat.cell_max_V) ** 2
-    cap_j = bat.capacity_J
-    s = 1e5  # powers in 100 kW, energies in 100 kJ, fuel in kg per 100 kJ... scaled for the solver
-    # variable blocks: P, f, b, i, r (n each), E (n + 1)
-    nv = 5 * n + n + 1
-    iP, iF, iB, iI, iR = (np.arange(n) + j * n for j in range(5))
-    iE = 5 * n + np.arange(n + 1)
+    dual = _Dual(vehicle, dem)
+    best = (-np.inf, 0.0, 0.0)
+    lo, hi = 0.0, 1e-7          # [kg/J]: 0.36 kg per kWh, above any engine's fuel per stored kWh
+    value, g = dual(lo)
+    best = max(best, (value, lo, g))
+    if g <= 0.0:                # the run's energy covers the whole demand: nothing to price
+        hi = 0.0
+    while hi > 0.0 and dual(hi)[1] > 0.0 and hi < 1e-4:
+        hi *= 4.0
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        value, g = dual(mid)
+        best = max(best, (value, mid, g))
+        if g > 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-4 * hi:     # the price to 0.01 %: L is flat near its maximum
+            break
+    value, lam, g = best
+    return Bound(lower_bound_kg=float(value), status="optimal", solve_s=time.perf_counter() - t0,
+                 trajectory=dem.trajectory, soc_end=dem.soc_end, price_kg_per_kWh=lam * 3.6e6, gap_J=g)
 
-    # inequalities G x <= h
-    g_rows, g_cols, g_vals, h = [], [], [], []
-    row = 0
-    k = np.arange(n)
-    for aj, cj in zip(a, c, strict=True):          # a_j + c_j P - f <= 0   (P in 100 kW, f in kg/s * 1e3)
-        g_rows += [row + k, row + k]
-        g_cols += [iP, iF]
-        g_vals += [np.full(n, cj * s * 1e3), np.full(n, -1.0)]
-        h.append(np.full(n, -aj * 1e3))
-        row += n
-    for bj in np.linspace(b_lo, b_hi, tangents):   # b + k(2 bj b - bj^2) - i <= 0   (powers in 100 kW)
-        g_rows += [row + k, row + k]
-        g_cols += [iB, iI]
-        g_vals += [np.full(n, 1.0 + 2.0 * k_loss * bj), np.full(n, -1.0)]
-        h.append(np.full(n, k_loss * bj * bj / s))
-        row += n
-    G = sp.csc_matrix((np.concatenate(g_vals), (np.concatenate(g_rows), np.concatenate(g_cols))), shape=(row, nv))
-    h = np.concatenate(h)
-    # equalities A x = b: bus  b + P - r = D + A ; energy  E_{k+1} - E_k + i dt = 0   (E in 100 kJ)
-    a_rows = [k, k, k, n + k, n + k, n + k]
-    a_cols = [iB, iP, iR, iE[1:], iE[:-1], iI]
-    a_vals = [np.ones(n), np.ones(n), -np.ones(n), np.ones(n), -np.ones(n), np.full(n, dt)]
-    A = sp.csc_matrix((np.concatenate(a_vals), (np.concatenate(a_rows), np.concatenate(a_cols))), shape=(2 * n, nv))
-    beq = np.concatenate([(demand.p_trac_W + demand.p_aux_base_W) / s, np.zeros(n)])
-    e0 = bat.soc_initial * cap_j / s
-    lb = np.concatenate([np.zeros(n), np.zeros(n), np.full(n, b_lo / s), np.full(n, -np.inf), np.zeros(n),
-                         np.full(n + 1, bat.soc_min * cap_j / s)])
-    ub = np.concatenate([np.full(n, p_max / s), np.full(n, np.inf), np.full(n, b_hi / s), np.full(n, np.inf),
-                         (vehicle.brakes.resistor_max_W + np.maximum(-demand.p_trac_W, 0.0)) / s,
-                         np.full(n + 1, bat.soc_max * cap_j / s)])
-    lb[iE[0]] = ub[iE[0]] = e0
-    lb[iE[-1]] = e0 - soc_end_window * cap_j / s
-    ub[iE[-1]] = e0 + soc_end_window * cap_j / s
-    q = np.zeros(nv)
-    q[iF] = dt / 1e3                                  # fuel in kg
-    res = linprog(q, A_ub=G, b_ub=h, A_eq=A, b_eq=beq, bounds=np.column_stack([lb, ub]), method="highs")
-    if res.status != 0:
-        raise BoundError(HIGHS_STATUS.get(res.status, str(res.status)),
-                         "the relaxation has no solution: no split can meet this duty's demand and terminal SOC "
-                         f"even with every limit relaxed ({res.message})")
-    x = res.x
-    return Bound(lower_bound_kg=float(q @ x), status="optimal", solve_s=time.perf_counter() - t0,
-                 p_gen_W=x[iP] * s, soc=x[iE] * s / cap_j)
+
+def run_bound(result, *, until_s: float | None = None, soc_end: float | None = None,
+              trajectory: str | None = None) -> Bound:
+    """The bound of a run's own trajectory and end SOC (the run logged at every step; ``until_s``,
+    ``soc_end``: ``ems.optimal.bound_demand.bound_demand``). A run that left aux unserved is refused: the
+    bound covers the splits that serve them."""
+    unserved_J = float(result.energy[E_AUX_UNSERVED])
+    if unserved_J > 1.0:
+        raise BoundError("input", f"the run left {unserved_J / 3.6e6:.3f} kWh of aux unserved: the bound of its "
+                                  "trajectory covers the splits that serve the aux")
+    return lower_bound(result.vehicle, bound_demand(result, until_s=until_s, soc_end=soc_end, trajectory=trajectory))
+
+
+def reference_bound(result) -> Bound:
+    """The bound of the optimisers' reference run (``ems.optimal.demand.reference_demand``) over the duty only,
+    ending at the start SOC: what no split of the trajectory the NLP and the DP plan for can beat."""
+    summ = result.summary()
+    return run_bound(result, until_s=summ["duration_s"], soc_end=result.vehicle.battery.soc_initial,
+                     trajectory=f"{summ['strategy']} on {result.duty.name} (reference, to the duty's end, at the "
+                                "start SOC)")
+
+
+def _vertices(fl):
+    """The vertices of ``max_j (a_j + c_j P)`` on [0, P_max]: the pieces of the convex fuel estimate."""
+    x = [0.0]
+    order = np.argsort(fl.c)
+    a, c = fl.a[order], fl.c[order]
+    j = int(np.argmax(a + c * 0.0))
+    while True:
+        later = np.arange(len(c)) > j
+        later &= c > c[j]
+        if not np.any(later):
+            break
+        cross = (a[j] - a[later]) / (c[later] - c[j])
+        k = np.flatnonzero(later)[int(np.argmin(cross))]
+        xc = float(cross.min())
+        if xc >= fl.p_max_W:
+            break
+        if xc > x[-1]:
+            x.append(xc)
+        j = k
+    x.append(fl.p_max_W)
+    xv = np.asarray(x)
+    yv = np.max(fl.a[None, :] + fl.c[None, :] * xv[:, None], axis=1)
+    return xv, yv

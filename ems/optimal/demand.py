@@ -113,12 +113,17 @@ def movement_times(result):
     return dep, arr
 
 
-def reference_demand(vehicle, duty, dt_s: float = 1.0, *, strategy: str = "battery-preferred",
-                     sim_dt_s: float = 0.1) -> Demand:
-    """Run the reference rule and return its per-interval demand."""
+def reference_run(vehicle, duty, *, strategy: str = "battery-preferred", sim_dt_s: float = 0.1):
+    """The reference rule's run of ``duty`` (logged at every step); a ValueError if it does not complete."""
     from ems.registry import make_controller
     from sim.simulator import simulate
     result = simulate(vehicle, duty, make_controller(strategy, vehicle), dt_s=sim_dt_s)
     if not result.completed:
         raise ValueError(f"the reference run ({strategy}) did not complete the duty: {result.summary()['status']}")
-    return demand_from_run(result, dt_s)
+    return result
+
+
+def reference_demand(vehicle, duty, dt_s: float = 1.0, *, strategy: str = "battery-preferred",
+                     sim_dt_s: float = 0.1) -> Demand:
+    """Run the reference rule and return its per-interval demand."""
+    return demand_from_run(reference_run(vehicle, duty, strategy=strategy, sim_dt_s=sim_dt_s), dt_s)

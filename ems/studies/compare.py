@@ -48,7 +48,6 @@ ON_BASELINE = registry.on_baseline()     # run on the baseline vehicle (no batte
 SERIES_CHANNELS = ("t_s", "v_mps", "soc", "P_gen_dc_W", "P_batt_W", "P_trac_dc_W", "P_aux_W", "P_res_W",
                    "n_eng_rpm", "M_eng_Nm", "engine_on", "fuel_kg")
 SERIES_DT_S = 1.0
-BOUND_BLOCK_S = 5.0   # the bound's intervals (``ems.optimal.bound.aggregate``)
 
 
 @dataclass(frozen=True)
@@ -123,9 +122,25 @@ def thin_series(result) -> dict:
     return {name: np.asarray(s[name][::every]) for name in SERIES_CHANNELS}
 
 
+def own_bound(vehicle, result) -> dict:
+    """The bound of the run's own trajectory and end SOC (``ems.optimal.bound.run_bound``) and the run's gap
+    to it; nothing for a vehicle without a battery (its split is all engine) or a run that did not complete."""
+    from ems.optimal.bound import BoundError, run_bound
+    if not vehicle.battery.present or not result.completed:
+        return {}
+    try:
+        b = run_bound(result)
+    except BoundError as exc:
+        return {"own_bound_status": str(exc)}
+    fuel = result.summary()["fuel_kg"]
+    return {"own_bound_kg": b.lower_bound_kg, "gap_own_bound_pct": gap_pct(fuel, b.lower_bound_kg),
+            "own_bound_trajectory": b.trajectory}
+
+
 def _simulated(strategy, vehicle, result, **extra) -> dict:
     row = _run_row(strategy, vehicle, result)
     row.update(extra)
+    row.update(own_bound(vehicle, result))
     return {"row": row, "series": thin_series(result)}
 
 
@@ -170,12 +185,12 @@ def _dp(task, vehicle, duty):
 
 
 def _bound(task, vehicle, duty):
-    from ems.optimal.bound import lower_bound
-    block = max(1, int(round(BOUND_BLOCK_S / task.setup.step_s)))
-    b = lower_bound(vehicle, _demand(task, vehicle, duty), block=block)
+    from ems.optimal.bound import reference_bound
+    from ems.optimal.demand import reference_run
+    b = reference_bound(reference_run(vehicle, duty, sim_dt_s=task.setup.dt_s))
     return {"row": {"strategy": "bound", "vehicle": vehicle.name, "completed": True, "status": b.status,
                     "fuel_soc_corrected_kg": b.lower_bound_kg, "optimiser_kg": b.lower_bound_kg,
-                    "solve_s": b.solve_s}}
+                    "solve_s": b.solve_s, "certified": b.certified, "trajectory": b.trajectory}}
 
 
 def _mpc(task, vehicle, duty):

@@ -1,0 +1,132 @@
+"""A valid lower estimate of the generator set's fuel against its DC output, for the lower bound
+(``ems.optimal.bound``).
+
+``fuel_dc_curve`` gives, on a grid of DC powers ``P``, a value at or below the least steady fuel rate with
+which the generator set delivers ``P`` at ANY engine speed in [idle, top] (not only on the operating line,
+so that the bound does not depend on how the engine controller moves the speed):
+
+    F(P) = min over omega of fuel(omega, T(omega, P)),
+
+``T`` the generator torque for the output ``P / eta_rect`` at ``omega`` (eqs. 29-31 inverted,
+``sim.components.generator.torque_for_power_Nm``) and ``fuel`` the engine's map (Fig. 10, bilinear).
+Nothing is sampled without a proof that the samples bound the curve from below between them
+(``fuel_dc_curve``). ``lines`` turns the samples into the lines of their lower convex envelope, which are
+below F everywhere on [0, P_max].
+
+Results are keyed by value (the engine's and the generator's parameters, the plant step) in a bounded
+cache: the curve takes about a second to build and every bound of a comparison needs it.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+
+from ems.optimal.casadi_plant import lower_convex_hull
+from sim import xp_numpy
+from sim.backend import on
+from sim.components import engine as eng_eq
+from sim.components import generator as gen_eq
+
+SPEEDS = 1201    # speed grid of the minimum over speeds (with the map's own speeds added)
+POWERS = 4001    # DC power grid
+LINES = 48       # lines kept of the envelope
+
+
+class FuelLines(NamedTuple):
+    """``fuel >= a_j + c_j P_dc`` for every DC power in [0, p_max] of a running generator set."""
+    a: np.ndarray          # [kg/s]
+    c: np.ndarray          # [kg/J]
+    p_max_W: float         # the largest steady DC power at any speed within the full-load torque
+    idle_kgps: float       # the estimate at zero output (the least no-load fuel over speeds)
+
+
+def max_torque_from_Nm(eng, omega, delta):
+    """The largest full-load torque (eq. 2) at any speed from ``omega - delta`` up [N m]. Eq. 2 limits the
+    torque at the step's START speed; an engine that gained speed in the step started at most ``delta``
+    slower (its torque, hence its speed gain, is within the full-load torque), one that lost speed started
+    faster."""
+    fine = np.linspace(max(float(omega[0]) - delta, 0.0), float(omega[-1]), 8 * len(omega))
+    m = on(eng_eq.max_torque_Nm, xp_numpy)(fine, eng)
+    above = np.maximum.accumulate(m[::-1])[::-1]          # max over fine[i:]
+    i = np.clip(np.searchsorted(fine, omega - delta - (fine[1] - fine[0])), 0, len(fine) - 1)
+    return above[i]
+
+
+def fuel_dc_curve(eng, gen, dt_s, speeds=SPEEDS, powers=POWERS):
+    """``(P_dc [W] grid, lower estimate of F [kg/s] at each)``, valid between the grid points as a staircase.
+
+    Proof. (1) Between two grid speeds ``omega_i < omega_{i+1}`` the torque ``T(omega, P)`` falls with speed
+    (differentiating ``a T^2 - omega T + P_ac + c omega = 0``: ``T' = -(T - c) / (omega - 2 a T) < 0``,
+    since ``T >= c`` for ``P_ac >= 0`` and the root taken has ``omega > 2 a T``), so it is at least
+    ``T_{i+1} = T(omega_{i+1}, P)``; the fuel rises with torque (every cell of the map has a positive
+    torque slope; checked) so the fuel on the segment is at least ``fuel(omega, T_{i+1})``, which is linear
+    in ``omega`` within a cell of the bilinear map: its least value on the segment is at one of its ends,
+    because the map's own speeds are grid speeds. (2) A segment can hold a step only if ``T_{i+1}`` is
+    within the full-load torque reachable at its lower end (``max_torque_from_Nm``, falling with speed), so
+    the others are left out. (3) F rises with P (T rises with P at every speed, and fewer segments are
+    feasible), so on ``[P_k, P_{k+1}]`` it is at least its value at ``P_k``: the grid values, each taken
+    as the least of itself and its left neighbour, are the corners of a staircase below F, and the convex
+    envelope of the corners is below the staircase. A speed below idle is no better: the map is clamped
+    at its lowest speed and the torque there is higher."""
+    w_map = eng.fuel_speed_radps
+    if np.any(np.diff(eng.fuel_rate_kgps, axis=1) <= 0.0):
+        raise ValueError("the engine's fuel map does not rise with torque everywhere: the bound's "
+                         "estimate of the generator set needs it to")
+    omega = np.union1d(np.linspace(eng.idle_speed_radps, eng.max_speed_radps, speeds),
+                       w_map[(w_map > eng.idle_speed_radps) & (w_map < eng.max_speed_radps)])
+    delta = float(np.max(eng.maxtrq_Nm)) * dt_s / (2.0 * eng.inertia_kgm2)
+    m_reach = max_torque_from_Nm(eng, omega[:-1], delta)
+    torque = on(gen_eq.torque_for_power_Nm, xp_numpy)
+    fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
+    p_top = float(np.max(on(gen_eq.rectifier_dc_power_W, xp_numpy)(
+        on(gen_eq.electric_power_W, xp_numpy)(omega, on(eng_eq.max_torque_Nm, xp_numpy)(omega, eng), gen), gen)))
+    p = np.linspace(0.0, p_top, powers)
+    low = np.full(powers, np.inf)
+    for k in range(0, powers, 250):
+        pk = p[k:k + 250, None]
+        p_ac = on(gen_eq.rectifier_ac_power_W, xp_numpy)(pk, gen)
+        t_hi_speed = torque(omega[None, 1:], p_ac, gen)                 # T_{i+1}: the segment's least torque
+        seg = np.minimum(fuel(omega[None, :-1], t_hi_speed, 1.0, eng), fuel(omega[None, 1:], t_hi_speed, 1.0, eng))
+        seg = np.where(t_hi_speed <= m_reach[None, :], seg, np.inf)
+        low[k:k + 250] = seg.min(axis=1)
+    ok = np.isfinite(low)
+    p, low = p[ok], low[ok]
+    return p, np.minimum(low, np.concatenate([low[:1], low[:-1]]))
+
+
+def lines(x, y, n_lines=LINES):
+    """``(a, c)``: lines of the lower convex envelope of the points (a subset of its segments: still below)."""
+    keep = lower_convex_hull(x, y)
+    xv, yv = x[keep], y[keep]
+    slopes = np.diff(yv) / np.diff(xv)
+    pick = np.unique(np.round(np.linspace(0, len(slopes) - 1, min(n_lines, len(slopes)))).astype(int))
+    return (yv[:-1] - slopes * xv[:-1])[pick], slopes[pick]
+
+
+def fuel_lines(vehicle, dt_s: float) -> FuelLines:
+    """The fuel estimate of ``vehicle``'s generator set for a plant step of ``dt_s`` [s], as lines."""
+    return _fuel_lines(_Key(vehicle.engine), _Key(vehicle.generator), float(dt_s))
+
+
+@lru_cache(maxsize=16)
+def _fuel_lines(eng_k, gen_k, dt_s):
+    p, f = fuel_dc_curve(eng_k.params, gen_k.params, dt_s)
+    a, c = lines(p, f)
+    return FuelLines(a, c, float(p[-1]), float(f[0]))
+
+
+class _Key:
+    """A parameter NamedTuple hashed by value (arrays by their bytes), for the cache."""
+
+    def __init__(self, params):
+        self.params = params
+        self._items = tuple((k, v.tobytes() if isinstance(v, np.ndarray) else v) for k, v in params._asdict().items())
+        self._h = hash(self._items)
+
+    def __hash__(self):
+        return self._h
+
+    def __eq__(self, other):
+        return isinstance(other, _Key) and self._items == other._items
