@@ -25,8 +25,8 @@ RULES = ("diesel-preferred", "battery-preferred")
 def duty_study(duty_path: str) -> dict:
     """NLP, MPC and both rules on one duty, nominal and with every perturbation."""
     from ems.mpc.controller import mpc_for, mpc_report
-    from ems.optimal.dp import fuel_at_start_soc_kg
     from ems.optimal.optimize import plan_and_replay
+    from ems.optimal.recharge import run_keys
     from ems.registry import make_controller
     from sim.cases.duties import load_duty
     from sim.cases.perturbations import PERTURBATIONS
@@ -44,7 +44,7 @@ def duty_study(duty_path: str) -> dict:
         rep = mpc_report(vehicle, res, mpc)
         rules = {}
         for name in RULES:
-            rules[name] = fuel_at_start_soc_kg(vehicle, simulate(vehicle, duty, make_controller(name, vehicle)).summary())
+            rules[name] = run_keys(simulate(vehicle, duty, make_controller(name, vehicle)))["fuel_soc_corrected_kg"]
         rows.append({"duty": planned.name, "case": case, "mpc_kg": rep["fuel_soc_corrected_kg"],
                      "completed": res.completed, "fallbacks": rep["mpc_fallbacks"], "rules": rules,
                      "nlp_kg": plan.fuel_kg})
@@ -97,7 +97,7 @@ def main():
                   f"{gap if r['case'] == 'nominal' else float('nan'):7.2f} {r['rules']['diesel-preferred']:10.3f} "
                   f"{r['rules']['battery-preferred']:10.3f} {'yes' if below else 'NO':>11s} {r['fallbacks']}")
         worst = max(gaps)
-        print("fuel: SOC-corrected to the start SOC (ems.optimal.dp.fuel_at_start_soc_kg); gap: MPC against the NLP plan, "
+        print("fuel: at the start SOC (ems.optimal.recharge.run_keys); gap: MPC against the NLP plan, "
               "nominal duties (perfect preview)")
     print(f"mpc_median_ms={med:.2f} mpc_p99_ms={p99:.2f} worst_gap_pct={worst:.2f}")
 

@@ -54,6 +54,11 @@ def test_every_strategy_ran_and_the_runs_balance(report):
     for s in STRATEGIES[:-1]:
         assert by[s]["energy_balance_rel"] < 1e-9, s  # the simulator's balance closes to rounding
     assert by["mpc"]["mpc_fallbacks"] == 0
+    for s in STRATEGIES[:-1]:  # at the start SOC: the run's fuel and its recharge (ems.optimal.recharge)
+        r = by[s]
+        assert r["fuel_soc_corrected_kg"] == r["fuel_kg"] + r["recharge_kg"], s
+        assert (r["recharge_s"] < 0.0) == (r["recharge_kg"] < 0.0), s  # a credit saves recharge time
+    assert (by["conventional"]["recharge_kg"], by["conventional"]["recharge_s"]) == (0.0, 0.0)  # no battery
 
 
 def test_the_numbers_obey_the_physics_of_the_comparison(report):
@@ -85,7 +90,8 @@ def test_the_csv_holds_the_same_numbers(report):
         rows = list(csv.DictReader(fh))
     assert [r["strategy"] for r in rows] == list(STRATEGIES)
     for r in rows:
-        for key in ("fuel_soc_corrected_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "soc_end", "fuel_kg"):
+        for key in ("fuel_soc_corrected_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "soc_end", "fuel_kg",
+                    "recharge_kg", "recharge_s"):
             want = by[r["strategy"]].get(key)
             if want is None:
                 assert r[key] == ""

@@ -118,7 +118,7 @@ def test_heavier_train_keeps_the_rules_schedule(hybrid744, plans):
     power; the catch-up gives it more as it falls behind, so it finishes duty 1 no later than the
     battery-preferred rule, uncapped, does on the same heavier duty (0.1 %, as for the nominal duties:
     the cap works per control step), and on less fuel than both rules (SOC-corrected)."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
+    from ems.optimal.recharge import fuel_at_start_soc_kg
     from sim.cases.perturbations import heavier_train
     result, rep, rules = _perturbed(hybrid744, plans, "duty1", heavier_train)
     for name, s in rules.items():
@@ -165,7 +165,7 @@ def test_unplanned_stop_keeps_the_engine_off_the_resistor(hybrid744, plans):
     generator's torque follows a falling request within a step or two; before the trim 8.05 kWh went to the
     resistor in all, now about 3.2 kWh, the battery's charge limit in the unplanned braking), and the MPC
     is below both rules (SOC-corrected)."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
+    from ems.optimal.recharge import fuel_at_start_soc_kg
     from sim.cases.perturbations import extra_stop
     result, rep, rules = _perturbed(hybrid744, plans, "duty1", extra_stop)
     s = result.series
@@ -305,7 +305,7 @@ def test_mpc_waits_out_longer_dwells_on_duty8(hybrid744, plans):
     charging through the overdue waits for a departure that does not come. Resistor energy under 1 kWh: the
     duty as planned sends 0.04 kWh there (braking beyond the charge limit); a held clock that keeps showing
     the departure one step ahead sent 42 kWh (the battery full, the engine still at its best point)."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
+    from ems.optimal.recharge import fuel_at_start_soc_kg
     from sim.cases.perturbations import longer_dwells
     result, rep, rules = _perturbed(hybrid744, plans, "duty8", longer_dwells)
     assert result.summary()["resistor_kWh"] < 1.0

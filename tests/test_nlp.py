@@ -114,14 +114,15 @@ def test_jit_builds_outside_the_working_folder(hybrid744, tmp_path, monkeypatch)
 
 def test_integer_plan_beats_both_rules_on_every_duty(plans, hybrid744):
     """At the same end SOC (the rules end at 95 % to within their charge cap; their fuel is corrected by the
-    SOC difference, recharged at the best point: ``ems.optimal.dp.soc_correction_kg``), the integer-feasible plan
-    burns no more than either rule; and the relaxation no more than the integer plan."""
-    from ems.optimal.dp import soc_correction_kg
+    SOC difference, recharged in the simulator: ``ems.optimal.recharge.fuel_at_start_soc_kg``; the plan ends at
+    the start SOC), the integer-feasible plan burns no more than either rule; and the relaxation no more than
+    the integer plan."""
+    from ems.optimal.recharge import fuel_at_start_soc_kg
     for name, (plan, _, report, rules) in plans.items():
         assert report["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), name
         assert plan.soc[-1] == pytest.approx(hybrid744.battery.soc_initial, abs=1e-6)
         for rule, s in rules.items():
-            corrected = s["fuel_kg"] + soc_correction_kg(hybrid744, plan.soc[-1] - s["soc_end"])
+            corrected = fuel_at_start_soc_kg(hybrid744, s)
             assert plan.fuel_kg <= corrected, (name, rule, plan.fuel_kg, corrected)
         assert plan.fuel_relaxed_kg <= plan.fuel_kg, name
 

@@ -90,8 +90,11 @@ def _mpc_run(args, vehicle, planned_duty, duty):
 
 
 def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
-    """Time series and figures into --out, then the summary (or --json); exit 1 if the duty was not completed."""
+    """Time series and figures into --out, then the summary (or --json) with the fuel at the start SOC (a
+    battery's run: ``ems.optimal.recharge``); exit 1 if the duty was not completed."""
+    from ems.optimal.recharge import run_keys
     controller = result.controller
+    at_start = run_keys(result) if vehicle.battery.present else None
     if args.out:
         out = Path(args.out)
         stem = f"{vehicle.name}_{duty.name}_{controller.name}"
@@ -101,6 +104,8 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
     if args.json:
         from ems.studies.reproduce import dumps
         summary = result.summary()
+        if at_start:
+            summary.update(at_start)
         if extra:
             summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
         if mpc:
@@ -108,6 +113,9 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
         print(dumps(summary))
     else:
         print_summary(result)
+        if at_start:
+            print(f"  at the start SOC    : {at_start['fuel_soc_corrected_kg']:.2f} kg (recharge "
+                  f"{at_start['recharge_kg']:+.3f} kg, {at_start['recharge_s'] / 60:+.1f} min after the run)")
         if mpc:
             print(f"  MPC                 : {mpc['mpc_steps']} QPs, {mpc['mpc_fallbacks']} fallbacks to battery-preferred "
                   f"({mpc['qp_retries']} solved again from cold), QP median {mpc['qp_median_ms']:.2f} ms, "

@@ -319,8 +319,9 @@ def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1
 
 
 def mpc_report(vehicle, result, controller: Mpc) -> dict:
-    """The run's MPC figures and its fuel corrected to the start SOC (``ems.optimal.dp.fuel_at_start_soc_kg``)."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
+    """The run's MPC figures and its fuel at the start SOC with the recharge that makes it good
+    (``ems.optimal.recharge.Recharge.keys``: ``fuel_soc_corrected_kg``, ``recharge_kg``, ``recharge_s``)."""
+    from ems.optimal.recharge import run_keys
     rep = controller.report()
-    rep["fuel_soc_corrected_kg"] = fuel_at_start_soc_kg(vehicle, result.summary())
+    rep.update(run_keys(result))
     return rep

@@ -19,7 +19,7 @@ backend, ``sim.backend.on``):
 * cost: fuel over the interval, plus the fuel of a start (``ems.optimal.nlp.start_fuel_kg``, the rotor's spin-up;
   an option) when the engine goes from off to on;
 * terminal: the SOC must end within one grid step of the start value; ``fuel_soc_corrected_kg`` adds the
-  fuel of the difference at the best point's fuel per stored kWh, for comparisons at the same end SOC.
+  simulator's recharge of the difference (``ems.optimal.recharge.at_soc``), for comparisons at the same end SOC.
 
 Infeasible states carry the cost ``INFEASIBLE_KG`` (not infinity, so that linear interpolation between a
 feasible and an infeasible grid point stays a very large, finite number); a cost-to-go at or above half of it
@@ -105,31 +105,12 @@ def _controls(vehicle, levels, levels_W=None):
     return np.concatenate([[0.0], p]), np.concatenate([[0.0], pts.fuel_kgps]), np.concatenate([[0.0], fan])
 
 
-def soc_correction_kg(vehicle, d_soc: float) -> float:
-    """Fuel to put ``d_soc`` of the capacity back into the battery at the best point (its fuel per DC kWh,
-    over the battery's charging efficiency at that power)."""
-    from sim.components.genset import best_charging_power_W, steady_points
-    eng, gen, bat = vehicle.engine, vehicle.generator, vehicle.battery
-    p = best_charging_power_W(eng, gen)
-    fuel_rate = steady_points(eng, gen, [p]).fuel_kgps[0]
-    current = on(bat_eq.current_A, xp_numpy)(-p, bat.soc_initial, bat)
-    internal = -on(bat_eq.open_circuit_V, xp_numpy)(bat.soc_initial, bat) * current  # stored power [W]
-    return float(d_soc * bat.capacity_J * fuel_rate / internal)
-
-
-def fuel_at_start_soc_kg(vehicle, summary: dict) -> float:
-    """A run's fuel [kg] (``sim.results.Result.summary``) with its SOC difference to the battery's start SOC
-    made good at the best point (``soc_correction_kg``); a vehicle without a battery has none."""
-    if not vehicle.battery.present:
-        return summary["fuel_kg"]
-    return summary["fuel_kg"] + soc_correction_kg(vehicle, vehicle.battery.soc_initial - summary["soc_end"])
-
-
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     """Backward recursion, then the forward pass from the exact start SOC."""
     opts = opts or DpOptions()
     if not vehicle.battery.present:
         raise DpError("input", f"vehicle {vehicle.name!r} has no battery: there is no split to optimise")
+    from ems.optimal.recharge import at_soc
     t0 = time.perf_counter()
     bellman = _Bellman(vehicle, demand, opts)
     soc, choice = bellman.forward(bellman.backward())
@@ -141,7 +122,7 @@ def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     pb = demand.p_trac_W + demand.p_aux_base_W + fan_c[choice] - p_gen
     fuel = float(np.sum(fuel_rate) * dt + starts * bellman.start)
     return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, soc=soc, fuel_kgps=fuel_rate,
-                  fuel_kg=fuel, fuel_soc_corrected_kg=fuel + soc_correction_kg(vehicle, bellman.soc0 - soc[-1]),
+                  fuel_kg=fuel, fuel_soc_corrected_kg=fuel + at_soc(vehicle, soc[-1], engine_on=bool(engine_on[-1])).kg,
                   starts=starts,
                   solve_s=time.perf_counter() - t0, grid={"soc_points": opts.soc_points, "levels": opts.levels},
                   p_max_W=float(p_c[-1]), demand=demand)

@@ -11,9 +11,10 @@ What a row of the comparison is
 -------------------------------
 Every row except ``bound`` is a run of the simulator at the plant step ``dt_s`` (0.1 s), with its fuel,
 its duration (the duty's end, ``sim.results``), end SOC, engine starts, on-time and idle time. The fuel
-is also given at the start SOC (``fuel_soc_corrected_kg``: the run's SOC difference at the best point's
-fuel per stored joule, ``ems.optimal.dp.soc_correction_kg``), the figure every comparison uses, since the
-strategies end at slightly different SOCs. ``nlp`` and ``dp`` are the plans as the plan follower
+is also given at the start SOC (``fuel_soc_corrected_kg``: the run's fuel plus ``recharge_kg``, the fuel of
+the simulator's recharge of its SOC deficit after the run, aux running, engine started and held at the best
+point, or minus the credit of a surplus, ``ems.optimal.recharge``; ``recharge_s`` how long that recharge ran),
+the figure every comparison uses, since the strategies end at different SOCs. ``nlp`` and ``dp`` are the plans as the plan follower
 (``ems.optimal.plan_follower``) executes them; the optimiser's own figure, at the start SOC, is in
 ``optimiser_kg``. The gaps are taken against the lower bound and against the DP optimum (the DP's own
 figure at the start SOC: the best any plan on its grid achieves), in per cent of those; the ``dp`` row's
@@ -105,11 +106,10 @@ def failed_row(strategy, vehicle_name, why) -> dict:
 
 def _run_row(strategy, vehicle, result) -> dict:
     """The row of a simulator run."""
-    from ems.optimal.dp import fuel_at_start_soc_kg
+    from ems.optimal.recharge import after_run
     s = result.summary()
-    corrected = fuel_at_start_soc_kg(vehicle, s)
     return {"strategy": strategy, "vehicle": s["vehicle"], "completed": s["completed"], "status": s["status"],
-            "fuel_kg": s["fuel_kg"], "fuel_l": s["fuel_l"], "fuel_soc_corrected_kg": corrected,
+            "fuel_kg": s["fuel_kg"], "fuel_l": s["fuel_l"], **after_run(result).keys(s["fuel_kg"]),
             "duration_min": s["duration_s"] / 60.0, "after_duty_min": s["after_duty_s"] / 60.0,
             "soc_end": s["soc_end"], "engine_starts": s["engine_starts"], "engine_on_min": s["engine_on_s"] / 60.0,
             "idle_min": s["idle_s"] / 60.0, "time_lost_s": s["time_lost_s"],
@@ -152,10 +152,11 @@ def _replayed(task, vehicle, duty, plan, optimiser_kg, **extra):
 
 
 def _nlp(task, vehicle, duty):
-    from ems.optimal.dp import soc_correction_kg
     from ems.optimal.nlp import optimize
+    from ems.optimal.recharge import at_soc
     plan = optimize(vehicle, _demand(task, vehicle, duty))
-    at_start = plan.fuel_kg + soc_correction_kg(vehicle, vehicle.battery.soc_initial - float(plan.soc[-1]))
+    at_start = plan.fuel_kg + at_soc(vehicle, float(plan.soc[-1]), engine_on=bool(plan.on[-1] > 0.5),
+                                     dt_s=task.setup.dt_s).kg
     out = _replayed(task, vehicle, duty, plan, at_start, solver_status=plan.status, solve_s=plan.solve_s,
                     optimiser_starts=plan.starts)
     out["plan"] = replace(plan, stages={})

@@ -19,7 +19,8 @@ from ems.studies.reproduce import dumps
 CSV_COLUMNS = ("duty", "strategy", "vehicle", "completed", "status", "fuel_kg", "fuel_l", "fuel_soc_corrected_kg",
                "optimiser_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "after_duty_min", "soc_end",
                "engine_starts", "engine_on_min", "idle_min", "time_lost_s", "energy_balance_rel",
-               "replay_error_pct", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms", "solve_s", "compute_s")
+               "replay_error_pct", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms", "solve_s", "compute_s",
+               "recharge_kg", "recharge_s")
 FIGURES = "figures"
 CSS = ("body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
        "table{border-collapse:collapse;margin:1em 0;font-size:0.9em}th,td{border:1px solid #bbb;padding:3px 7px}"
@@ -169,7 +170,9 @@ def report_md(table, figures: list[str]) -> str:
              *[f"![{Path(f).stem}]({f})" for f in figures[:2]], "",
              "## How to read the tables", "",
              ("Every row but the bound is a run of the simulator. *at start SOC* is the fuel with the run's SOC "
-              "difference to the start made good at the best point's fuel per stored kWh; the gaps use it. "
+              "deficit made good by the simulator's own recharge after the run (standing, aux running, the engine "
+              "at its best point until the start SOC; a surplus credited at that recharge's marginal fuel per "
+              "stored kWh; `ems/optimal/recharge.py`); the gaps use it. "
               "*optimiser kg* is the NLP's or DP's own figure for its plan at the start SOC, and the gap to DP is "
               "against the DP's; the `dp` row's gap to DP is therefore its replay error. The optima and the MPC's "
               "preview are for the trajectory of the battery-preferred run; the lower bound holds for any split on "
