@@ -41,6 +41,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ems import registry
+from ems.studies.ladder import ladder
 
 STRATEGIES = registry.names()
 RULES = registry.hybrid_rules()          # the rules of the hybrid vehicle (``ems sweep``'s default)
@@ -58,6 +59,7 @@ class Setup:
     baseline: str                # the conventional vehicle's case file (for ``conventional``)
     dt_s: float = 0.1            # plant step
     step_s: float = 1.0          # decision interval of the optimisers and control step of the MPC
+    own_bounds: bool = True      # every run also against the bound of its own trajectory (1-2 s a run)
 
 
 @dataclass(frozen=True)
@@ -137,17 +139,18 @@ def own_bound(vehicle, result) -> dict:
             "own_bound_trajectory": b.trajectory}
 
 
-def _simulated(strategy, vehicle, result, **extra) -> dict:
+def _simulated(task, strategy, vehicle, result, **extra) -> dict:
     row = _run_row(strategy, vehicle, result)
     row.update(extra)
-    row.update(own_bound(vehicle, result))
+    if task.setup.own_bounds:
+        row.update(own_bound(vehicle, result))
     return {"row": row, "series": thin_series(result)}
 
 
 def _rule(task, vehicle, duty):
     from sim.simulator import simulate
     result = simulate(vehicle, duty, registry.make_controller(task.strategy, vehicle), dt_s=task.setup.dt_s)
-    return _simulated(task.strategy, vehicle, result)
+    return _simulated(task, task.strategy, vehicle, result)
 
 
 def _demand(task, vehicle, duty):
@@ -160,7 +163,7 @@ def _replayed(task, vehicle, duty, plan, optimiser_kg, **extra):
     from sim.simulator import simulate
     result = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name=task.strategy), dt_s=task.setup.dt_s)
     rep = replay_report(plan, result)
-    out = _simulated(task.strategy, vehicle, result, optimiser_kg=optimiser_kg,
+    out = _simulated(task, task.strategy, vehicle, result, optimiser_kg=optimiser_kg,
                      replay_error_pct=rep["replay_error_pct"], **extra)
     out["plan_soc"] = (np.arange(len(plan.soc)) * plan.dt_s, np.asarray(plan.soc))
     return out
@@ -205,7 +208,7 @@ def _mpc(task, vehicle, duty):
         controller = mpc_for(vehicle, duty, opts, dt_s=task.setup.step_s, sim_dt_s=task.setup.dt_s)
     result = simulate(vehicle, duty, controller, dt_s=task.setup.dt_s)
     rep = mpc_report(vehicle, result, controller)
-    return _simulated("mpc", vehicle, result, mpc_fallbacks=rep["mpc_fallbacks"], qp_median_ms=rep["qp_median_ms"],
+    return _simulated(task, "mpc", vehicle, result, mpc_fallbacks=rep["mpc_fallbacks"], qp_median_ms=rep["qp_median_ms"],
                       qp_p99_ms=rep["qp_p99_ms"], mpc_steps=rep["mpc_steps"])
 
 
@@ -274,6 +277,7 @@ def tabulate(results: dict, duties: list[str], strategies: tuple[str, ...]) -> d
                          and r.get("fuel_soc_corrected_kg") is not None), key=lambda r: r["fuel_soc_corrected_kg"])
         split = [r["strategy"] for r in ranked if r["strategy"] not in ON_BASELINE]
         out["duties"].append({"duty": name, "file": duty, "rows": rows, "bound_kg": bound, "dp_kg": dp,
+                              "ladder": ladder(rows, RULES),
                               "best": ranked[0]["strategy"] if ranked else None,
                               "best_split": split[0] if split else None,
                               "worst_split": split[-1] if split else None})

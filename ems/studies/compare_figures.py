@@ -1,7 +1,7 @@
 """Figures of ``ems compare`` (``ems.studies.compare``): over the duties, and per duty.
 
-Over the duties: fuel at the start SOC per strategy (bars, the lower bound marked on each duty), and the
-gap of every strategy to the bound. Per duty: the SOC of every strategy overlaid (the NLP's and the DP's
+Over the duties: fuel at the start SOC per strategy (bars, the lower bound marked on each duty), the
+gap of every strategy to the bound, and the gap ladder of every duty (``ladder_figure``). Per duty: the SOC of every strategy overlaid (the NLP's and the DP's
 planned SOC dashed); the engine's operating points on its fuel map (BSFC contours, full-load torque and
 the optimal operating line, as the paper's Figs. 10 and 12), one panel per engine; the battery's
 operating points (terminal power against SOC with the power limits); the power split on the DC bus over
@@ -87,6 +87,26 @@ def gap_bars(path, table):
         ax.set_yscale("symlog", linthresh=10.0)
         ax.set_ylabel("gap to the lower bound [%] (log above 10 %)")
     ax.set_title("How far each strategy is from what no strategy can beat")
+    _legend_below(ax)
+    return save_figure(fig, path)
+
+
+def ladder_figure(path, table):
+    """The gap ladder of every duty (``ems.studies.ladder``): each rung's gap to the bound [%], one line per
+    duty, rungs in their order from the bound to the best rule."""
+    rungs = ("bound", "dp model", "dp replayed", "nlp replayed", "mpc", "best rule")
+    fig, ax = _figure((9.0, 4.8))
+    ax = ax[0, 0]
+    for d in table["duties"]:
+        pts = [(rungs.index(r["rung"]), r["gap_bound_pct"]) for r in d.get("ladder", []) if r["gap_bound_pct"] is not None]
+        if pts:
+            x, y = zip(*pts, strict=True)
+            ax.plot(x, y, marker="o", lw=1.2, label=d["duty"])
+    ax.set_xticks(range(len(rungs)), rungs)
+    ax.axhline(0.0, color="black", lw=1.0)
+    ax.set_ylabel("fuel above the lower bound [%]")
+    ax.set_title("Where fuel goes: from what no split can beat to what the strategies burn")
+    ax.grid(True, alpha=0.4)
     _legend_below(ax)
     return save_figure(fig, path)
 

@@ -20,7 +20,7 @@ CSV_COLUMNS = ("duty", "strategy", "vehicle", "completed", "status", "fuel_kg", 
                "optimiser_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "after_duty_min", "soc_end",
                "engine_starts", "engine_on_min", "idle_min", "time_lost_s", "energy_balance_rel",
                "replay_error_pct", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms", "solve_s", "compute_s",
-               "recharge_kg", "recharge_s")
+               "recharge_kg", "recharge_s", "own_bound_kg", "gap_own_bound_pct")
 FIGURES = "figures"
 CSS = ("body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
        "table{border-collapse:collapse;margin:1em 0;font-size:0.9em}th,td{border:1px solid #bbb;padding:3px 7px}"
@@ -64,7 +64,8 @@ def _csv_value(v):
 def write_figures(table, out) -> list[Path]:
     from sim.cases.vehicles import load_vehicle
     folder = out / FIGURES
-    paths = [figs.fuel_bars(folder / "fuel.png", table), figs.gap_bars(folder / "gap_to_bound.png", table)]
+    paths = [figs.fuel_bars(folder / "fuel.png", table), figs.gap_bars(folder / "gap_to_bound.png", table),
+             figs.ladder_figure(folder / "gap_ladder.png", table)]
     setup = table["setup"]
     hybrid, baseline = load_vehicle(setup["vehicle"]), load_vehicle(setup["baseline"])
     for d in table["duties"]:
@@ -121,6 +122,15 @@ def duty_table(d) -> list[str]:
     return lines
 
 
+def ladder_table(d) -> list[str]:
+    """The duty's gap ladder (``ems.studies.ladder``)."""
+    lines = ["| rung | what | fuel at start SOC kg | step kg | step % | gap to bound % |", "|---|---|---:|---:|---:|---:|"]
+    for r in d.get("ladder", []):
+        lines.append(f"| {r['rung']} | {r['what']} | {_f(r['kg'], 3)} | {_f(r['step_kg'], 3)} | "
+                     f"{_gap(r['step_pct'])} | {_gap(r['gap_bound_pct'])} |")
+    return lines
+
+
 def summary_table(table) -> list[str]:
     lines = ["| strategy | duties completed | total fuel at start SOC kg | mean gap to bound % | worst gap to bound % "
              "| mean gap to DP % | least fuel on |", "|---|---:|---:|---:|---:|---:|---|"]
@@ -167,7 +177,7 @@ def report_md(table, figures: list[str]) -> str:
               f"{setup['step_s']:g} s; {setup['wall_s']:.0f} s of wall time."), "",
              "## Answers", ""] + answers(table) + [
              "", "## Summary over the duties", ""] + summary_table(table) + ["",
-             *[f"![{Path(f).stem}]({f})" for f in figures[:2]], "",
+             *[f"![{Path(f).stem}]({f})" for f in figures[:3]], "",
              "## How to read the tables", "",
              ("Every row but the bound is a run of the simulator. *at start SOC* is the fuel with the run's SOC "
               "deficit made good by the simulator's own recharge after the run (standing, aux running, the engine "
@@ -175,12 +185,16 @@ def report_md(table, figures: list[str]) -> str:
               "stored kWh; `ems/optimal/recharge.py`); the gaps use it. "
               "*optimiser kg* is the NLP's or DP's own figure for its plan at the start SOC, and the gap to DP is "
               "against the DP's; the `dp` row's gap to DP is therefore its replay error. The optima and the MPC's "
-              "preview are for the trajectory of the battery-preferred run; the lower bound holds for any split on "
-              "it (`ems/optimal/bound.py`). The least fuel of a duty is in bold. The method and the choices made are in "
+              "preview are for the trajectory of the battery-preferred run; the lower bound holds for any split of "
+              "it up to the duty's end at the start SOC (`ems/optimal/bound.py`; not certified: it assumes a "
+              "quasi-static generator set), and every run is also measured against the bound of its own "
+              "trajectory and end SOC (`own_bound_kg`, `gap_own_bound_pct` in the CSV and JSON). The gap ladder "
+              "of each duty shows the fuel rung by rung, from the bound to the best rule (`ems/studies/ladder.py`). The least fuel of a duty is in bold. The method and the choices made are in "
               "`ems/studies/compare.py`.")]
     for d in duties:
-        lines += ["", f"## {d['duty']}", ""] + duty_table(d) + [""]
-        lines += [f"![{Path(f).stem}]({f})" for f in figures[2:] if Path(f).stem.endswith("_" + d["duty"])]
+        lines += ["", f"## {d['duty']}", ""] + duty_table(d) + ["", "Where the fuel goes, rung by rung:", ""]
+        lines += ladder_table(d) + [""]
+        lines += [f"![{Path(f).stem}]({f})" for f in figures[3:] if Path(f).stem.endswith("_" + d["duty"])]
     return "\n".join(lines) + "\n"
 
 

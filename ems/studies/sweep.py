@@ -19,6 +19,8 @@ Choices made here:
 
 * the strategies are the rules by default, the lower bound is added unless ``bound=False``;
   ``conventional`` is refused (it runs on the baseline vehicle, the same in every scenario: ``ems compare``);
+* the runs are not measured against the bound of their own trajectories (``Setup.own_bounds``: a
+  sizing study compares scenarios, and that bound doubles a rule run's time); the bound row is there;
 * the MPC, if asked for, previews with its own plan (``ems.mpc.controller.mpc_for``), not an NLP's;
 * a failed task (a solver's status, a duty not completed) is a row with its status, as in ``ems compare``;
   an exception in a task stops the sweep (the rows done stay in the file);
@@ -262,7 +264,7 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
     meta = {}
     calls = {}
     for sc in scenarios:
-        setup = Setup(vehicle=sc.file, baseline=sc.file, dt_s=dt_s, step_s=step_s)
+        setup = Setup(vehicle=sc.file, baseline=sc.file, dt_s=dt_s, step_s=step_s, own_bounds=False)
         for duty in duties:
             for s in sorted(strategies, key=lambda s: s != "bound"):     # the long ones first
                 key = (sc.id, duty, s, float(dt_s), float(step_s))
