@@ -102,9 +102,12 @@ def test_the_csv_holds_the_same_numbers(report):
 def assert_markdown_shows(md, results):
     """The duty-5 table and the summary of ``md`` carry the numbers of ``results`` at their printed digits."""
     _, by = rows_of(results)
-    section = md.split("## duty5", 1)[1]
+    section, ladder = md.split("## duty5", 1)[1].split("Where the fuel goes", 1)
     table = [line for line in section.splitlines() if line.startswith("| ")][1:]
     assert len(table) == len(STRATEGIES)
+    rungs = [line.strip("|").split("|")[0].strip() for line in ladder.splitlines() if line.startswith("| ")][1:]
+    assert rungs == [r["rung"] for r in next(d for d in results["duties"] if d["duty"] == "duty5")["ladder"]]
+    assert rungs[0] == "bound" and rungs[-1] == "best rule"
     for line, strategy in zip(table, STRATEGIES):
         cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
         r = by[strategy]
