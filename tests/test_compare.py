@@ -129,9 +129,10 @@ def test_the_readme_shows_the_committed_default_report():
     """The README's duty-5 table is the committed ``ems compare`` report's, which matches its JSON."""
     report = (ROOT / "reports" / "report.md").read_text()
     assert_markdown_shows(report, json.loads((ROOT / "reports" / "results.json").read_text()))
-    table = "\n".join(line for line in report.split("## duty5\n", 1)[1].splitlines() if line.startswith("|"))
     readme = (ROOT / "README.md").read_text()
-    assert table in readme
+    for part in report.split("## duty5\n", 1)[1].split("Where the fuel goes", 1):   # the runs, the gap ladder
+        table = "\n".join(line for line in part.splitlines() if line.startswith("|"))
+        assert table in readme
     assert "(reports/figures/fuel.png)" in readme and (ROOT / "reports" / "figures" / "fuel.png").is_file()
 
 
