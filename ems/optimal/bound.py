@@ -14,8 +14,9 @@ SOC window gives, for every ``lambda >= 0``,
 (weak duality: every split that ends at ``E_end`` is feasible for the inner minimum and adds nothing; the
 estimates below are lower ones, which is what a non-negative price needs). The
 inner minimum separates into steps, but for the engine cooling, which the plant takes from the PREVIOUS
-step's engine state (``sim.sources.aux_demand``): a two-state recursion over the engine's state carries
-that. ``bound`` maximises ``L`` over ``lambda`` (it is concave; bisection on its subgradient, the stored
+step's engine state (``sim.sources.aux_demand``), and the engine controller's power ramp after a start: a
+recursion over the engine's state (off; on in its j-th step since a start; on beyond the ramp) carries
+both (``_ramp_states``). ``bound`` maximises ``L`` over ``lambda`` (it is concave; bisection on its subgradient, the stored
 energy used minus the run's) and returns the largest value found: each value is a bound by itself.
 
 What each term rests on:
@@ -32,8 +33,12 @@ What each term rests on:
   with ``P_eng >= P`` in a quasi-static step: the constant part enters the next step's bus exactly (the
   recursion's state), the load part ``c1 P`` at least at the least slope ``l'`` of the next step's range;
 * compressor: its least energy enters some step's bus, at least at the least slope of ``l``;
-* the SOC window, starts and their spin-up, ramps, minimum on- and off-times, the tm fans' braking share:
-  dropped, which only lowers the bound.
+* the ramp: a start leaves the ramped request at zero (``sim.sources.genset_step``), so in the j-th step
+  after it the request is at most ``j ramp_up dt`` and the DC power, in a quasi-static step, at most the
+  request;
+* the SOC window and the SOC-dependent power limits (the charge derating near full, which a run that
+  starts at 95 % meets), the spin-up's fuel, minimum on- and off-times, the tm fans' braking share: dropped,
+  which only lowers the bound (by 7 % against the DP on duty 1, whose regeneration the derating limits).
 
 Not proved: the QUASI-STATIC generator set. A step in which the rotor slows gives the generator kinetic
 energy beyond what the engine delivers, so its fuel may lie below the steady curve; the rotor holds at
@@ -129,26 +134,45 @@ def _on_cost(b0, lam, bt, xv, yv, c1s):
 
 
 @jit
-def _two_state(c_off, c_on):
-    """Least total over engine-state sequences of per-step costs ``c_off[k, prev]``, ``c_on[k, prev]`` (prev:
-    the engine's state in step k - 1, either at the start). Returns (total, state per step)."""
-    n = c_off.shape[0]
-    j0, j1 = 0.0, 0.0
-    choice = np.zeros((n, 2), dtype=np.int8)   # best previous state for (step, state)
+def _ramp_states(c_off, c_on):
+    """Least total over engine-state sequences: the engine off, or on in its ``j``-th step since a start
+    (``j = 1 .. T``, the power ramp's cap), or on beyond the ramp (``T + 1``). Per-step costs: ``c_off[k,
+    prev]`` (prev: the engine's state in step k - 1), ``c_on[k, j - 1]`` for the state ``j`` (step 1 has the
+    engine off before it, the others on). Returns (total, state per step: 0 off, j on)."""
+    n, m = c_on.shape           # m = T + 1 on-states
+    j = np.full(m + 1, np.inf)
+    j[0] = 0.0                  # before the first step: off (a start at step 0 is state 1)
+    back = np.zeros((n, 2), dtype=np.int64)   # the best predecessor of off and of the last on-state
     for k in range(n):
-        a, b = j0 + c_off[k, 0], j1 + c_off[k, 1]
-        n0 = a if a <= b else b
-        choice[k, 0] = 0 if a <= b else 1
-        a, b = j0 + c_on[k, 0], j1 + c_on[k, 1]
-        n1 = a if a <= b else b
-        choice[k, 1] = 0 if a <= b else 1
-        j0, j1 = n0, n1
-    state = np.zeros(n, dtype=np.int8)
-    s = 0 if j0 <= j1 else 1
+        nj = np.empty(m + 1)
+        on_best, on_arg = np.inf, 1
+        for s in range(1, m + 1):
+            if j[s] < on_best:
+                on_best, on_arg = j[s], s
+        a, b = j[0] + c_off[k, 0], on_best + c_off[k, 1]
+        nj[0] = a if a <= b else b
+        back[k, 0] = 0 if a <= b else on_arg
+        nj[1] = j[0] + c_on[k, 0]
+        for s in range(2, m):
+            nj[s] = j[s - 1] + c_on[k, s - 1]
+        a, b = j[m - 1], j[m]
+        nj[m] = (a if a <= b else b) + c_on[k, m - 1]
+        back[k, 1] = m - 1 if a <= b else m
+        j = nj
+    state = np.zeros(n, dtype=np.int64)
+    s = int(np.argmin(j))
+    total = j[s]
     for k in range(n - 1, -1, -1):
         state[k] = s
-        s = choice[k, s]
-    return min(j0, j1), state
+        if s == 0:
+            s = back[k, 0]
+        elif s == 1:
+            s = 0
+        elif s < m:
+            s = s - 1
+        else:
+            s = back[k, 1]
+    return total, state
 
 
 class _Dual:
@@ -178,26 +202,39 @@ class _Dual:
         self.compressor_J = max(dem.compressor_J - free, 0.0)
         self.compressor_slope = float(self.bt.slope(self.bt.b_lo - aux.compressor_W))
         self.target_J = (dem.soc0 - dem.soc_end) * vehicle.battery.capacity_J
+        # the ramp: in its j-th step after a start the engine controller asks for at most j ramp_up dt
+        # (``sim.components.engine_control.ramp_W`` from zero), which caps the DC power; then P_max
+        steps = int(np.ceil(fl.p_max_W / (eng.ramp_up_Wps * self.dt)))
+        self.caps = np.minimum(np.arange(1, steps + 2) * eng.ramp_up_Wps * self.dt, fl.p_max_W)
+        self.caps[-1] = fl.p_max_W
 
     def __call__(self, lam):
         """(L(lambda) [kg], its subgradient: stored energy the minimiser uses minus the run's [J])."""
         dt, bt, n = self.dt, self.bt, len(self.base)
-        c_off, c_on = np.empty((n, 2)), np.empty((n, 2))
-        x_off, x_on = np.empty((n, 2)), np.empty((n, 2))   # what each choice adds to the subgradient [W]
+        caps = self.caps
+        c_off, x_off = np.empty((n, 2)), np.empty((n, 2))       # what each choice costs and adds to the
+        c_on, x_on = np.empty((n, len(caps))), np.empty((n, len(caps)))   # subgradient [W]
         slope = self.slope_next if lam >= 0.0 else np.full(n, self.slope_max)
+        c1s = lam * self.c1 * slope   # per W of P: the next step's cooling, its load part
         for prev in (0, 1):
             b0 = self.base + self.c0 * prev
             i = bt.internal(np.maximum(b0, bt.b_lo))
             c_off[:, prev] = np.where(b0 <= bt.b_hi, lam * i * dt, np.inf)
             x_off[:, prev] = i
-            cost, p, i = _on_cost_steps(b0, lam, bt, self.xv, self.yv, lam * self.c1 * slope)
-            c_on[:, prev] = cost * dt
-            x_on[:, prev] = i + self.c1 * slope * p
-        total, state = _two_state(c_off, c_on)
-        k, prev = np.arange(n), np.concatenate([[0], state[:-1]]).astype(int)
-        used = float(np.sum(np.where(state == 1, x_on[k, prev], x_off[k, prev])) * dt)
+            _, p_best, _ = _on_cost_steps(b0, lam, bt, self.xv, self.yv, c1s)
+            # a convex cost: under a cap its least is at the cap or at the unconstrained least
+            for col in ((0,) if prev == 0 else range(1, len(caps))):
+                p = np.minimum(p_best, caps[col])
+                b = b0 - p
+                cost = np.interp(p, self.xv, self.yv) + c1s * p + lam * bt.internal(np.maximum(b, bt.b_lo))
+                c_on[:, col] = np.where(b <= bt.b_hi * (1 + 1e-12), cost * dt, np.inf)
+                x_on[:, col] = bt.internal(np.maximum(b, bt.b_lo)) + self.c1 * slope * p
+        total, state = _ramp_states(c_off, c_on)
+        k = np.arange(n)
+        prev_on = np.concatenate([[0], state[:-1]]) > 0
+        used = np.where(state == 0, x_off[k, prev_on.astype(int)], x_on[k, np.maximum(state - 1, 0)])
         comp = self.compressor_J * (self.compressor_slope if lam >= 0.0 else self.slope_max)
-        return total + lam * (comp - self.target_J), used + comp - self.target_J
+        return total + lam * (comp - self.target_J), float(np.sum(used) * dt) + comp - self.target_J
 
 
 def _on_cost_steps(b0, lam, bt, xv, yv, c1s):
