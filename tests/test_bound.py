@@ -92,3 +92,45 @@ def test_a_run_that_empties_the_battery_has_a_bound_of_its_own(hybrid744):
     assert run_bound(r).lower_bound_kg == pytest.approx(0.0, abs=1e-9)
     at_start = run_bound(r, soc_end=hybrid744.battery.soc_initial).lower_bound_kg
     assert at_start > 5.0
+
+
+def test_the_step_minimum_is_exact(hybrid744):
+    """``_on_cost``'s least cost of a running step against a grid of 40 001 powers, for 2 000 random bus
+    demands and cooling prices at four prices of energy: never above the grid's least (it is exact, so any
+    excess is a missed candidate and an invalid bound; 1e-15 kg/s is float rounding)."""
+    from ems.optimal.bound import _Battery, _on_cost, _vertices
+    bt, fl = _Battery(hybrid744.battery), fuel_lines(hybrid744, 0.1)
+    xv, yv = _vertices(fl)
+    rng = np.random.default_rng(0)
+    b0, c1s = rng.uniform(-1.5e6, 1.5e6, 2000), rng.uniform(0.0, 3e-9, 2000)
+    p = np.linspace(0.0, fl.p_max_W, 40001)[None, :]
+    for lam in (0.0, 2e-8, 6e-8, 1e-7):
+        cost, _, _ = _on_cost(b0, lam, bt, xv, yv, c1s)
+        b = b0[:, None] - p
+        grid = np.interp(p, xv, yv) + c1s[:, None] * p + lam * bt.internal(np.maximum(b, bt.b_lo))
+        grid = np.where(b <= bt.b_hi, grid, np.inf).min(axis=1)
+        assert np.array_equal(np.isfinite(cost), np.isfinite(grid))
+        ok = np.isfinite(grid)
+        assert np.all(cost[ok] <= grid[ok] + 1e-15)
+
+
+def test_the_engine_state_recursion_matches_enumeration():
+    """``_ramp_states`` on random costs of 10 steps (off after off / after on; on in its first, second and
+    later steps) against all 1 024 on/off sequences priced by hand."""
+    import itertools
+
+    from ems.optimal.bound import _ramp_states
+    rng = np.random.default_rng(3)
+    n, m = 10, 3
+    c_off, c_on = rng.uniform(0, 1, (n, 2)), rng.uniform(0, 1, (n, m))
+    best = np.inf
+    for seq in itertools.product((0, 1), repeat=n):
+        total, run = 0.0, 0
+        for k, u in enumerate(seq):
+            prev = seq[k - 1] if k else 0
+            run = run + 1 if u else 0
+            total += c_on[k, min(run, m) - 1] if u else c_off[k, prev]
+        best = min(best, total)
+    total, state = _ramp_states(c_off, c_on)
+    assert total == pytest.approx(best, rel=1e-12)
+    assert state.shape == (n,)

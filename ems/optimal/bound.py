@@ -112,8 +112,8 @@ def _on_cost(b0, lam, bt, xv, yv, c1s):
     """Least ``F(P) + c1s P + lambda l(b0 - P)`` [kg/s] over ``P`` in [0, P_max] (``F`` piecewise linear and
     convex with vertices ``(xv, yv)``; ``b0``, ``c1s`` arrays), with ``b = b0 - P`` kept within the battery's
     range (a surplus beyond its charge limit is dissipated; a ``P`` that leaves ``b`` above its discharge
-    limit is not allowed). Exact: on each piece the function is convex (``lambda >= 0``), least at an end or
-    where its slope is zero. Returns (cost, P [W], l(b) [W])."""
+    limit is not allowed). Exact: on each piece the function is convex (``lambda >= 0``), least at an end, at
+    the kink where ``b`` reaches the charge limit, or where its slope is zero. Returns (cost, P [W], l(b) [W])."""
     best = np.full(b0.shape, np.inf)
     arg_p = np.zeros(b0.shape)
     p_feasible = np.maximum(b0 - bt.b_hi, 0.0)
@@ -121,7 +121,7 @@ def _on_cost(b0, lam, bt, xv, yv, c1s):
         f_slope = (y1 - y0) / (x1 - x0)
         lo = np.maximum(x0, p_feasible)
         ok = lo <= x1
-        cands = [lo, np.full(b0.shape, x1)]
+        cands = [lo, np.full(b0.shape, x1), np.clip(b0 - bt.b_lo, lo, x1)]   # ends, the charge limit's kink
         if lam > 0.0:
             s = np.maximum((f_slope + c1s) / lam, 1e-3)
             cands.append(np.clip(b0 - bt.power_for_slope(s), lo, x1))
