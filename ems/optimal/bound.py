@@ -27,7 +27,7 @@ What each term rests on:
 * battery: with current ``I`` the stored energy falls by ``U_oc I dt = (b + R I^2) dt`` (eqs. 11-12), and
   ``|I|`` for a terminal power is largest at the least open-circuit voltage, so ``i(b) >= l(b)``, the
   internal power at the largest open-circuit voltage ``U`` (exact, no tangents); ``b`` is within the largest
-  discharge and charge powers of any SOC (``power_range_W``); a surplus beyond the charge limit goes to
+  discharge and charge powers of any SOC (``_Battery``: at the largest open-circuit voltage and rated current); a surplus beyond the charge limit goes to
   the resistor or the brakes at no cost;
 * cooling: the fan draws ``fan_min + (fan_max - fan_min) clip(P_eng / P_rated, 0, 1)`` after a running step,
   with ``P_eng >= P`` in a quasi-static step: the constant part enters the next step's bus exactly (the
@@ -36,9 +36,14 @@ What each term rests on:
 * the ramp: a start leaves the ramped request at zero (``sim.sources.genset_step``), so in the j-th step
   after it the request is at most ``j ramp_up dt`` and the DC power, in a quasi-static step, at most the
   request;
-* the SOC window and the SOC-dependent power limits (the charge derating near full, which a run that
-  starts at 95 % meets), the spin-up's fuel, minimum on- and off-times, the tm fans' braking share: dropped,
-  which only lowers the bound (by 7 % against the DP on duty 1, whose regeneration the derating limits).
+* the SOC window, the SOC-dependent power limits and the spin-up's fuel, minimum on- and off-times, the tm
+  fans' braking share: dropped, which only lowers the bound.
+
+Where it is loose: it cannot see the SOC, so the battery loses as little as at its largest open-circuit
+voltage and gives as much as at full charge (1.14 MW for the 744's pack). A run at 70 % SOC loses more
+(1.6 kWh more than ``l`` on the DP's plan of duty 1) and gets 0.98 MW, so that the DP runs its engine near
+the top, where a kWh costs a quarter more, at duty 1's 1.3-MW peaks: its figure is 7 % above the bound
+there, 2 % on duty 5.
 
 Not proved: the QUASI-STATIC generator set. A step in which the rotor slows gives the generator kinetic
 energy beyond what the engine delivers, so its fuel may lie below the steady curve; the rotor holds at
@@ -95,7 +100,10 @@ class _Battery:
         self.r = float(on(bat_eq.resistance_ohm, xp_numpy)(bat))
         i_ch = bat.max_charge_current_A
         self.b_lo = -(self.u * i_ch + self.r * i_ch * i_ch)
-        self.b_hi = min(self.u * bat.max_discharge_current_A, self.u * self.u / (4.0 * self.r))
+        # power_limits_W: k (u_oc i - r i^2) with k <= 1, i <= the rated current and below u_oc / 2r, where the
+        # power rises with i and with u_oc: at most its value at the largest u_oc and current
+        i_dis = min(bat.max_discharge_current_A, self.u / (2.0 * self.r))
+        self.b_hi = self.u * i_dis - self.r * i_dis * i_dis
 
     def internal(self, b):
         return self.u * 2.0 * b / (self.u + np.sqrt(np.maximum(self.u * self.u - 4.0 * self.r * b, 0.0)))
