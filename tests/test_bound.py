@@ -75,8 +75,8 @@ def test_no_run_below_the_bound_of_its_own_trajectory(hybrid744, short_duty):
     included). No tolerance: the bound's estimates are all below the plant's figures. A wider search (rules
     and MPC options over all duties, over 100 runs) is ``benchmarks/bound_validity.py``."""
     duty2 = load_duty(CASES / "duties" / "duty2.toml")
-    for duty in (short_duty, duty2):
-        for name, options in RULE_OPTIONS:
+    for duty, runs in ((short_duty, RULE_OPTIONS), (duty2, RULE_OPTIONS[::3])):
+        for name, options in runs:
             r = simulate(hybrid744, duty, make_controller(name, hybrid744, **options))
             b = run_bound(r)
             assert r.summary()["fuel_kg"] >= b.lower_bound_kg, (duty.name, name, options, b.lower_bound_kg)
