@@ -79,6 +79,8 @@ def _optimize_parser(sub):
                    help="nlp: CasADi + IPOPT (default); dp: dynamic programming; bound: certified lower bound (LP)")
     o.add_argument("--soc-points", type=count_named("--soc-points"), default=601, help="dp: SOC grid points")
     o.add_argument("--levels", type=count_named("--levels"), default=51, help="dp: engine power levels")
+    o.add_argument("--no-grid-tolerance", action="store_true",
+                   help="dp: skip the grid tolerance (a second solve with the SOC step halved)")
     o.add_argument("--dt", type=positive("--dt"), default=1.0, help="decision interval [s] (default 1)")
     o.add_argument("--soc-end", type=positive("--soc-end"), default=None, help="terminal SOC (default: the start)")
     o.add_argument("--min-on", type=nonnegative("--min-on"), default=0.0, help="minimum engine on-time [s]")

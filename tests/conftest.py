@@ -52,3 +52,12 @@ def plans(hybrid744):
                  for s in ("diesel-preferred", "battery-preferred")}
         out[path.stem] = (plan, replay, report, rules)
     return out
+
+
+@pytest.fixture(scope="session")
+def dp_duty6(plans, hybrid744):
+    """The DP of duty 6 (the shortest shipped duty) at 1 s with its grid tolerance, on 301 and on the default
+    601 SOC points (each solved again with its step halved); shared by the DP and the NLP tests."""
+    from ems.optimal.dp import DpOptions, solve
+    demand = plans["duty6"][0].demand
+    return solve(hybrid744, demand, DpOptions(soc_points=301)), solve(hybrid744, demand)

@@ -17,7 +17,7 @@ def test_bound_below_dp_below_nlp_below_rules_on_every_duty(plans, hybrid744):
     for name, (plan, _, _, rules) in plans.items():
         demand = plan.demand
         b = lower_bound(hybrid744, demand).lower_bound_kg
-        d = solve(hybrid744, demand).fuel_soc_corrected_kg
+        d = solve(hybrid744, demand, DpOptions(grid_tolerance=False)).fuel_soc_corrected_kg
         assert b <= d * (1 + DP_GRID_TOL), (name, b, d)
         assert d <= plan.fuel_kg * (1 + DP_GRID_TOL), (name, d, plan.fuel_kg)
         for rule, s in rules.items():
@@ -64,13 +64,16 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
     assert plan.fuel_kg == pytest.approx(best, rel=1e-9)
 
 
-def test_dp_grid_refinement_moves_the_fuel_little(plans, hybrid744):
-    """Duty 5: doubling the SOC points and the power levels changes the DP's fuel (at the start SOC) by less
-    than 0.2 %."""
-    demand = plans["duty5"][0].demand
-    a = solve(hybrid744, demand).fuel_soc_corrected_kg
-    b = solve(hybrid744, demand, DpOptions(soc_points=1201, levels=101)).fuel_soc_corrected_kg
-    assert abs(b / a - 1) < 0.002, (a, b)
+def test_dp_grid_tolerance_shrinks_with_refinement(dp_duty6):
+    """Duty 6: the grid tolerance (the fuel's change when the SOC step is halved) falls as the grid is refined,
+    301 -> 601 -> 1201 points, to below 0.5 % of the fuel at the default 601; the refinements are nested, so
+    the 601-point figure is the same in both."""
+    coarse, default = dp_duty6
+    assert default.grid_tolerance_kg < coarse.grid_tolerance_kg
+    assert default.grid_tolerance_kg < 0.005 * default.fuel_soc_corrected_kg
+    assert coarse.grid["refined_fuel_soc_corrected_kg"] == pytest.approx(default.fuel_soc_corrected_kg, rel=1e-12)
+    assert default.grid_tolerance_kg == pytest.approx(
+        abs(default.fuel_soc_corrected_kg - default.grid["refined_fuel_soc_corrected_kg"]), rel=1e-12)
 
 
 def test_a_coarser_bound_is_lower(plans, hybrid744):
@@ -92,9 +95,9 @@ def test_cli_dp_and_bound_json(tmp_path, capsys):
     vehicle = str(CASES / "vehicles" / "hybrid744.toml")
     assert main(["optimize", "--method", "dp", "--vehicle", vehicle, "--duty", str(path), "--json"]) == 0
     dp = json.loads(capsys.readouterr().out)
-    for key in ("fuel_kg", "replay_fuel_kg", "solve_s", "grid"):
+    for key in ("fuel_kg", "replay_fuel_kg", "solve_s", "grid", "grid_tolerance_kg", "start_cost_kg"):
         assert key in dp
-    assert dp["replay_completed"]
+    assert dp["replay_completed"] and dp["grid_tolerance_kg"] >= 0.0
     assert main(["optimize", "--method", "bound", "--vehicle", vehicle, "--duty", str(path), "--json"]) == 0
     b = json.loads(capsys.readouterr().out)
     for key in ("lower_bound_kg", "status", "solve_s"):

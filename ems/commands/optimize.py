@@ -115,15 +115,19 @@ def _dp(args, vehicle, duty, demand):
     from ems.optimal.plan_follower import PlanFollower, replay_report
     from sim.simulator import simulate
     plan = solve(vehicle, demand, DpOptions(soc_points=args.soc_points, levels=args.levels,
-                                             start_cost_kg=args.start_cost))
+                                             start_cost_kg=args.start_cost, soc_end=args.soc_end,
+                                             grid_tolerance=not args.no_grid_tolerance))
     replay = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"))
     rep = replay_report(plan, replay)
     report = {"method": "dp", "fuel_kg": plan.fuel_kg, "fuel_soc_corrected_kg": plan.fuel_soc_corrected_kg,
               "soc_end": float(plan.soc[-1]), "engine_starts": plan.starts, "solve_s": plan.solve_s,
               "grid": plan.grid, "replay_fuel_kg": rep["replay_fuel_kg"],
-              "replay_completed": rep["replay_completed"]}
-    text = (f"DP optimum {plan.fuel_kg:.3f} kg (at the start SOC {plan.fuel_soc_corrected_kg:.3f} kg), "
-            f"{plan.starts} starts, end SOC {100 * plan.soc[-1]:.2f} %, grid {plan.grid}, {plan.solve_s:.1f} s; "
-            f"replayed {rep['replay_fuel_kg']:.3f} kg")
+              "replay_completed": rep["replay_completed"], "grid_tolerance_kg": plan.grid_tolerance_kg,
+              "start_cost_kg": plan.start_cost_kg, "replay_error_pct": rep["replay_error_pct"]}
+    tol = "" if plan.grid_tolerance_kg is None else f" +- {plan.grid_tolerance_kg:.3f} kg (grid)"
+    text = (f"DP optimum {plan.fuel_kg:.3f} kg (at the start SOC {plan.fuel_soc_corrected_kg:.3f} kg{tol}), "
+            f"{plan.starts} starts at {1e3 * plan.start_cost_kg:.1f} g, end SOC {100 * plan.soc[-1]:.2f} %, "
+            f"grid {plan.grid}, {plan.solve_s:.1f} s; replayed {rep['replay_fuel_kg']:.3f} kg "
+            f"({rep['replay_error_pct']:+.2f} % of the plan)")
     return report, text
 

@@ -16,10 +16,26 @@ backend, ``sim.backend.on``):
 * transition: ``P_batt = P_trac + P_aux - P``; braking power beyond the battery's charge limit goes to the
   resistor or the mechanical brakes; a discharge beyond ``power_limits_W`` is infeasible;
   ``soc' = soc_after(soc, current_A(P_batt, soc), dt)`` (eqs. 11-12);
-* cost: fuel over the interval, plus the fuel of a start (``ems.optimal.nlp.start_fuel_kg``, the rotor's spin-up;
-  an option) when the engine goes from off to on;
-* terminal: the SOC must end within one grid step of the start value; ``fuel_soc_corrected_kg`` adds the
-  fuel of the difference at the best point's fuel per stored kWh, for comparisons at the same end SOC.
+* cost: fuel over the interval, plus the fuel of a start when the engine goes from off to on: by default
+  what the simulator's start (starter, ramp, spin-up) burns beyond the same DC energy at the best point
+  (``ems.optimal.start_cost.start_cost_kg``, calibrated on the simulator's generator-set stage; about 5 g
+  for the C15), so that the DP does not plan starts its replay pays for; ``start_cost_kg`` overrides it;
+* terminal: the SOC must end within one grid step of the start value (or of ``soc_end``);
+  ``fuel_soc_corrected_kg`` adds the fuel of the difference to the start SOC at the best point's fuel per
+  stored kWh, for comparisons at the same end SOC.
+
+Grid tolerance
+--------------
+Linear interpolation of the cost-to-go between SOC grid points is the DP's main error, and it shrinks as
+the grid is refined. ``solve`` therefore solves once more on the nested grid with every interval halved
+(``2 soc_points - 1`` points over the same window) and reports ``grid_tolerance_kg``, the difference of the
+two figures at the start SOC, with the refined figure in ``grid``. The refinement rather than a coarsening:
+on some duties half of the default grid is still far from converged, so that a coarser second solve would
+report the coarse grid's error, not this one's. If the error falls at least in proportion to the grid step
+(and keeps its sign), the refined figure is within the tolerance of the grid-free optimum and the
+default grid's within about twice it. It costs two solves more (the refined grid has twice the points);
+``DpOptions.grid_tolerance=False`` skips it (``grid_tolerance_kg`` is then None), e.g. where the DP only
+seeds the NLP.
 
 Infeasible states carry the cost ``INFEASIBLE_KG`` (not infinity, so that linear interpolation between a
 feasible and an infeasible grid point stays a very large, finite number); a cost-to-go at or above half of it
@@ -27,16 +43,17 @@ is read as infeasible, and SOCs outside the grid are infeasible (no extrapolatio
 found forward from the exact start SOC by evaluating every control against the interpolated cost-to-go.
 
 Not modelled here (documented differences from the NLP): the engine's power ramp (the DP may jump from off
-to full power; the simulator's ramp makes the replay differ a little) and a minimum on-time.
+to full power; the start cost carries what the simulator's ramp costs) and a minimum on-time.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ems.optimal.demand import Demand, engine_aux_W
+from ems.optimal.start_cost import start_cost_kg
 from sim import xp_numpy
 from sim.backend import on
 from sim.components import battery as bat_eq
@@ -54,8 +71,10 @@ class DpError(RuntimeError):
 class DpOptions:
     soc_points: int = 601  # 301 leaves 0.6 % of interpolation error on 1-s steps; 601 -> 1201 moves 0.1 %
     levels: int = 51
-    start_cost_kg: float | None = None   # None: the rotor's spin-up (``ems.optimal.nlp.start_fuel_kg``)
+    start_cost_kg: float | None = None   # None: calibrated on the simulator (``ems.optimal.start_cost``)
     levels_W: tuple | None = None        # explicit on-levels [W] instead of ``levels`` (and the best point)
+    grid_tolerance: bool = True          # solve again with the SOC step halved for ``grid_tolerance_kg``
+    soc_end: float | None = None         # terminal SOC (within one grid step); None: the start SOC
 
 
 @dataclass
@@ -66,16 +85,20 @@ class DpPlan:
     t_s: np.ndarray
     on: np.ndarray
     p_gen_W: np.ndarray
-    p_batt_W: np.ndarray
+    p_batt_W: np.ndarray             # battery terminal power, the braking surplus beyond its charge limit cut
+    p_res_W: np.ndarray              # that surplus: braking resistor and mechanical brakes
+    p_aux_W: np.ndarray              # aux, engine cooling included
     soc: np.ndarray
     fuel_kgps: np.ndarray
-    fuel_kg: float
+    fuel_kg: float                   # steady fuel of the intervals plus ``starts * start_cost_kg``
     fuel_soc_corrected_kg: float
     starts: int
-    solve_s: float
+    start_cost_kg: float
+    solve_s: float                   # with the refined grid's solve when the grid tolerance is computed
     grid: dict
     p_max_W: float
     demand: Demand
+    grid_tolerance_kg: float | None = None  # |fuel at the start SOC, this grid - the halved step's| (None: skipped)
 
     @property
     def steps(self) -> int:
@@ -126,10 +149,24 @@ def fuel_at_start_soc_kg(vehicle, summary: dict) -> float:
 
 
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
-    """Backward recursion, then the forward pass from the exact start SOC."""
+    """The DP's optimum on ``opts``' grid, with its grid tolerance (module docstring) unless
+    ``opts.grid_tolerance`` is False."""
     opts = opts or DpOptions()
     if not vehicle.battery.present:
         raise DpError("input", f"vehicle {vehicle.name!r} has no battery: there is no split to optimise")
+    t0 = time.perf_counter()
+    plan = _solve_on_grid(vehicle, demand, opts)
+    if opts.grid_tolerance:
+        fine_points = 2 * opts.soc_points - 1   # every interval halved: the nested grid
+        fine = _solve_on_grid(vehicle, demand, replace(opts, soc_points=fine_points))
+        plan.grid_tolerance_kg = abs(plan.fuel_soc_corrected_kg - fine.fuel_soc_corrected_kg)
+        plan.grid.update(refined_soc_points=fine_points, refined_fuel_soc_corrected_kg=fine.fuel_soc_corrected_kg)
+    plan.solve_s = time.perf_counter() - t0
+    return plan
+
+
+def _solve_on_grid(vehicle, demand: Demand, opts: DpOptions) -> DpPlan:
+    """Backward recursion, then the forward pass from the exact start SOC."""
     t0 = time.perf_counter()
     bellman = _Bellman(vehicle, demand, opts)
     soc, choice = bellman.forward(bellman.backward())
@@ -138,13 +175,17 @@ def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     p_gen = p_c[choice]
     fuel_rate = bellman.fuel_c[choice]
     starts = int(np.sum(np.diff(np.concatenate([[0.0], engine_on])) > 0.5))
-    pb = demand.p_trac_W + demand.p_aux_base_W + fan_c[choice] - p_gen
+    p_aux = demand.p_aux_base_W + fan_c[choice]
+    p_ch = bellman.limits(soc[:-1], dt, bellman.bat)[1]
+    pb = np.maximum(demand.p_trac_W + p_aux - p_gen, -p_ch)       # as in ``_Bellman.transition``
+    p_res = pb - (demand.p_trac_W + p_aux - p_gen)
     fuel = float(np.sum(fuel_rate) * dt + starts * bellman.start)
-    return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, soc=soc, fuel_kgps=fuel_rate,
-                  fuel_kg=fuel, fuel_soc_corrected_kg=fuel + soc_correction_kg(vehicle, bellman.soc0 - soc[-1]),
-                  starts=starts,
-                  solve_s=time.perf_counter() - t0, grid={"soc_points": opts.soc_points, "levels": opts.levels},
-                  p_max_W=float(p_c[-1]), demand=demand)
+    return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, p_res_W=p_res, p_aux_W=p_aux,
+                  soc=soc, fuel_kgps=fuel_rate, fuel_kg=fuel,
+                  fuel_soc_corrected_kg=fuel + soc_correction_kg(vehicle, bellman.soc0 - soc[-1]),
+                  starts=starts, start_cost_kg=bellman.start, solve_s=time.perf_counter() - t0,
+                  grid={"soc_points": opts.soc_points, "levels": opts.levels}, p_max_W=float(p_c[-1]),
+                  demand=demand)
 
 
 class _Bellman:
@@ -152,7 +193,6 @@ class _Bellman:
     the start cost) and its steps."""
 
     def __init__(self, vehicle, demand: Demand, opts: DpOptions):
-        from ems.optimal.nlp import start_fuel_kg
         self.demand, self.bat = demand, vehicle.battery
         self.dt = demand.dt_s
         self.current = on(bat_eq.current_A, xp_numpy)
@@ -161,43 +201,59 @@ class _Bellman:
         self.grid = np.linspace(self.bat.soc_min, self.bat.soc_max, opts.soc_points)
         self.p_dis, self.p_ch = self.limits(self.grid, self.dt, self.bat)
         self.p_c, self.fuel_c, self.fan_c = _controls(vehicle, opts.levels, opts.levels_W)
-        self.start = start_fuel_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
+        self.fan_minus_p = self.fan_c - self.p_c       # a control's share of the battery's power
+        self.fuel_dt = self.fuel_c[1:] * self.dt       # an on-level's fuel over the interval
+        self.start = start_cost_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
         self.step = self.grid[1] - self.grid[0]
         self.soc0 = self.bat.soc_initial
+        self.soc_end = self.soc0 if opts.soc_end is None else opts.soc_end
+        if not self.bat.soc_min <= self.soc_end <= self.bat.soc_max:
+            raise DpError("input", f"terminal SOC {self.soc_end:g} outside the battery's window "
+                                   f"[{self.bat.soc_min:g}, {self.bat.soc_max:g}]")
 
     def transition(self, k, soc, pdis, pch):
-        """Next SOC [len(soc), C] for every control at the SOCs ``soc``; NaN where infeasible."""
-        demand, grid, bat = self.demand, self.grid, self.bat
-        pb = demand.p_trac_W[k] + demand.p_aux_base_W[k] + self.fan_c[None, :] - self.p_c[None, :]
+        """Next SOC [len(soc), C] for every control at the SOCs ``soc``, and whether it is feasible."""
+        bat = self.bat
+        pb = self.demand.p_trac_W[k] + self.demand.p_aux_base_W[k] + self.fan_minus_p[None, :]
         pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
         ok = pb <= pdis[:, None] + 1e-6
-        s = np.broadcast_to(soc[:, None], pb.shape)
+        s = soc[:, None]   # broadcast against the controls: the SOC's own terms once per SOC
         nxt = self.soc_after(s, self.current(pb, s, bat), self.dt, bat)
-        return np.where(ok & (nxt >= grid[0] - 1e-12) & (nxt <= grid[-1] + 1e-12), nxt, np.nan)
+        ok &= (nxt >= self.grid[0] - 1e-12) & (nxt <= self.grid[-1] + 1e-12)
+        return nxt, ok
 
-    def lookahead(self, k, nxt, j_next):
-        """Interval cost + interpolated cost-to-go for previous engine state off / on: [2, len, C]."""
+    def _next_costs(self, nxt, ok, j_next):
+        """Interpolated cost-to-go of the next SOCs (engine off: control 0; on: the others), the interval's fuel
+        added, ``INFEASIBLE_KG`` where infeasible: ([len, 1], [len, C - 1])."""
         grid = self.grid
-        cost_off = np.where(np.isnan(nxt[:, :1]), INFEASIBLE_KG,
-                            np.interp(np.nan_to_num(nxt[:, :1]), grid, j_next[0]))
-        cost_on = np.where(np.isnan(nxt[:, 1:]), INFEASIBLE_KG,
-                           np.interp(np.nan_to_num(nxt[:, 1:]), grid, j_next[1]))
-        run = np.concatenate([cost_off, cost_on + self.fuel_c[None, 1:] * self.dt], axis=1)
-        from_off = run.copy()
-        from_off[:, 1:] += self.start
-        return np.stack([from_off, run])
+        cost_off = np.where(ok[:, :1], np.interp(nxt[:, :1], grid, j_next[0]), INFEASIBLE_KG)
+        cost_on = np.where(ok[:, 1:], np.interp(nxt[:, 1:], grid, j_next[1]) + self.fuel_dt[None, :], INFEASIBLE_KG)
+        return cost_off, cost_on
+
+    def lookahead(self, nxt, ok, j_next):
+        """Interval cost + interpolated cost-to-go for previous engine state off / on: [2, len, C]."""
+        cost_off, cost_on = self._next_costs(nxt, ok, j_next)
+        return np.stack([np.concatenate([cost_off, cost_on + self.start], axis=1),
+                         np.concatenate([cost_off, cost_on], axis=1)])
+
+    def cost_to_go(self, nxt, ok, j_next):
+        """The recursion's step: cost-to-go [2, len] for previous engine state off / on; the minimum of
+        ``lookahead`` without building its array (a start costs the same at every on-level)."""
+        cost_off, cost_on = self._next_costs(nxt, ok, j_next)
+        best_on = cost_on.min(axis=1)
+        j = np.stack([np.minimum(cost_off[:, 0], best_on + self.start), np.minimum(cost_off[:, 0], best_on)])
+        return np.minimum(j, INFEASIBLE_KG)
 
     def backward(self):
         """Cost-to-go [n + 1, 2, len(grid)] per interval, previous engine state and grid SOC."""
         n, grid = self.demand.n, self.grid
-        # terminal cost: zero within one grid step of the start SOC
+        # terminal cost: zero within one grid step of the terminal SOC
         j = np.full((2, len(grid)), INFEASIBLE_KG)
-        j[:, np.abs(grid - self.soc0) <= self.step * (1 + 1e-9)] = 0.0
+        j[:, np.abs(grid - self.soc_end) <= self.step * (1 + 1e-9)] = 0.0
         costs = np.empty((n + 1, 2, len(grid)))
         costs[n] = j
         for k in range(n - 1, -1, -1):
-            nxt = self.transition(k, grid, self.p_dis, self.p_ch)
-            j = np.minimum(self.lookahead(k, nxt, j).min(axis=2), INFEASIBLE_KG)
+            j = self.cost_to_go(*self.transition(k, grid, self.p_dis, self.p_ch), j)
             costs[k] = j
         return costs
 
@@ -210,8 +266,8 @@ class _Bellman:
         state = 0  # engine off before the first interval
         for k in range(n):
             pdis, pch = self.limits(np.array([soc[k]]), self.dt, self.bat)
-            nxt = self.transition(k, np.array([soc[k]]), pdis, pch)
-            total = self.lookahead(k, nxt, costs[k + 1])[state, 0]
+            nxt, ok = self.transition(k, np.array([soc[k]]), pdis, pch)
+            total = self.lookahead(nxt, ok, costs[k + 1])[state, 0]
             c = int(np.argmin(total))
             if total[c] >= 0.5 * INFEASIBLE_KG:
                 raise DpError("infeasible", f"no control keeps the duty feasible at t = {demand.t_s[k]:.0f} s "
