@@ -77,8 +77,10 @@ def _optimize_parser(sub):
     o.add_argument("--duty", default="cases/duties/duty5.toml", help="duty case")
     o.add_argument("--method", default="nlp", choices=["nlp", "dp", "bound"],
                    help="nlp: CasADi + IPOPT (default); dp: dynamic programming; bound: certified lower bound (LP)")
-    o.add_argument("--soc-points", type=count_named("--soc-points"), default=601, help="dp: SOC grid points")
-    o.add_argument("--levels", type=count_named("--levels"), default=51, help="dp: engine power levels")
+    o.add_argument("--soc-points", type=count_named("--soc-points"), default=601,
+                   help="dp, and the DP that gives the nlp its engine sequence: SOC grid points")
+    o.add_argument("--levels", type=count_named("--levels"), default=51,
+                   help="dp, and the nlp's DP: engine power levels")
     o.add_argument("--no-grid-tolerance", action="store_true",
                    help="dp: skip the grid tolerance (a second solve with the SOC step halved)")
     o.add_argument("--dt", type=positive("--dt"), default=1.0, help="decision interval [s] (default 1)")
@@ -86,7 +88,8 @@ def _optimize_parser(sub):
     o.add_argument("--min-on", type=nonnegative("--min-on"), default=0.0, help="minimum engine on-time [s]")
     o.add_argument("--min-off", type=nonnegative("--min-off"), default=0.0, help="minimum engine off-time [s]")
     o.add_argument("--start-cost", type=nonnegative("--start-cost"), default=None,
-                   help="fuel cost of a start [kg] (default: the rotor spin-up, about 4 g)")
+                   help="fuel cost of a start [kg] (default: calibrated on the simulator's start, about 5 g "
+                        "for the DP, 4 g beyond the NLP's modelled ramp)")
     o.add_argument("--out", help="folder for the plan (CSV) and figures")
     o.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -9,17 +9,19 @@ from ems.optimal.demand import Demand
 from ems.optimal.dp import DpOptions, solve
 
 DP_GRID_TOL = 0.002  # the DP's grid error: 601 -> 1201 SOC points moves its fuel by 0.1 % (ems.optimal.dp)
+NLP_DP_TOL = 0.005   # the NLP at most 0.5 % above the DP (issue 17's target)
 
 
 def test_bound_below_dp_below_nlp_below_rules_on_every_duty(plans, hybrid744):
-    """On the reference trajectory of every duty, at the start SOC: bound <= DP <= NLP <= each rule, the
-    DP within its grid error."""
+    """On the reference trajectory of every duty, at the start SOC: bound <= DP, the NLP at most 0.5 % above
+    the DP (it may be below by the DP's grid error: its sequence is the DP's, its powers continuous and its
+    SOC exact, ``tests/test_nlp.py`` checks both sides at the DP's tolerance), NLP <= each rule."""
     for name, (plan, _, _, rules) in plans.items():
         demand = plan.demand
         b = lower_bound(hybrid744, demand).lower_bound_kg
         d = solve(hybrid744, demand, DpOptions(grid_tolerance=False)).fuel_soc_corrected_kg
         assert b <= d * (1 + DP_GRID_TOL), (name, b, d)
-        assert d <= plan.fuel_kg * (1 + DP_GRID_TOL), (name, d, plan.fuel_kg)
+        assert plan.fuel_kg <= d * (1 + NLP_DP_TOL), (name, d, plan.fuel_kg)
         for rule, s in rules.items():
             assert plan.fuel_kg <= s["fuel_kg"] * (1 + DP_GRID_TOL), (name, rule)
 

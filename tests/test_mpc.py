@@ -50,19 +50,22 @@ def test_mpc_closes_the_loop_on_every_duty(mpc_runs, name):
 
 def test_mpc_beats_the_rules_on_duty5(mpc_runs, plans, hybrid744):
     """On the reference duty the MPC's fuel at the start SOC is below both rules' (the rules end at the
-    start SOC too: 95 %), and within 2 % of the NLP plan it previews (the issue's target)."""
+    start SOC too: 95 %), and within 3 % of the NLP plan it previews (issue 6's target was 2 % of the
+    relax-and-round NLP; the DP-seeded NLP of issue 17 is about 2.7 % below that one on duty 5, while the
+    MPC's own rounding into 30-s blocks is unchanged until its defaults are re-tuned, issue 17 item 6)."""
     _, _, rep = mpc_runs["duty5"]
     plan, _, _, rules = plans["duty5"]
     for name, r in rules.items():
         assert rep["fuel_soc_corrected_kg"] < r["fuel_kg"], name
-    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
+    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.03)
 
 
 @pytest.mark.parametrize("name", [p.stem for p in DUTIES])
 def test_full_horizon_reproduces_the_nlp(hybrid744, plans, name):
     """With the horizon covering the whole duty and no reference but the duty's terminal SOC, the MPC finds
-    the NLP's fuel by itself within 2 % on every duty (the issue's tolerance: both round a relaxation into
-    30-s blocks at the best point). A 5 s control step and 30 s intervals keep the test quick."""
+    the NLP's fuel by itself within 3 % on every duty (issue 6's tolerance was 2 % when both rounded a
+    relaxation into 30-s blocks at the best point; the NLP's sequence is now the DP's, 1.4-2.7 % below, the
+    MPC's rounding unchanged). A 5 s control step and 30 s intervals keep the test quick."""
     plan = plans[name][0]
     opts = MpcOptions(horizon_s=math.inf, control_dt_s=5.0, coarse_s=30.0)
     mpc = Mpc(hybrid744, plan.demand, None, opts)
@@ -70,7 +73,7 @@ def test_full_horizon_reproduces_the_nlp(hybrid744, plans, name):
     result = simulate(hybrid744, load_duty(CASES / "duties" / f"{name}.toml"), mpc)
     rep = mpc_report(hybrid744, result, mpc)
     assert result.completed and rep["mpc_fallbacks"] == 0
-    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.02)
+    assert rep["fuel_soc_corrected_kg"] == pytest.approx(plan.fuel_kg, rel=0.03)
 
 
 def test_traction_cap_follows_the_reference_run(hybrid744, plans):

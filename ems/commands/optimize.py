@@ -28,6 +28,7 @@ def _need_battery(vehicle):
 def cmd_optimize(args):
     if args.method != "nlp":
         return _cmd_dp_or_bound(args)
+    from ems.optimal.dp import DpOptions
     from ems.optimal.nlp import NlpOptions
     from ems.optimal.optimize import compare_with_rules
     from ems.studies.reproduce import dumps
@@ -37,7 +38,8 @@ def cmd_optimize(args):
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
     opts = NlpOptions(soc_end=args.soc_end, start_cost_kg=args.start_cost, min_on_s=args.min_on,
-                      min_off_s=args.min_off)
+                      min_off_s=args.min_off,
+                      dp=DpOptions(soc_points=args.soc_points, levels=args.levels, grid_tolerance=False))
     plan, replay, report = planned(vehicle, duty, dt_s=args.dt, opts=opts)
     report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg)
     report.update({"vehicle": vehicle.name, "duty": duty.name, "method": args.method})
@@ -67,10 +69,11 @@ def _write_plan(args, vehicle, duty, plan, replay):
 def _print_plan(args, vehicle, duty, plan, report):
     w = sys.stdout.write
     w(f"{vehicle.name} on {duty.name}, fuel-optimal split ({args.method}, {plan.steps} intervals of {plan.dt_s:g} s)\n")
-    w(f"  optimal fuel        : {plan.fuel_kg:.3f} kg  (relaxation {plan.fuel_relaxed_kg:.3f} kg), "
+    w(f"  optimal fuel        : {plan.fuel_kg:.3f} kg  (the DP of its engine sequence: {plan.dp_fuel_kg:.3f} kg), "
       f"{plan.starts} engine starts, on {report['engine_on_s'] / 60:.1f} min, end SOC {100 * plan.soc[-1]:.1f} %\n")
-    w(f"  IPOPT               : {plan.status}, {plan.iterations} iterations, {plan.solve_s:.1f} s "
-      f"(+ {plan.build_s:.1f} s to build)\n")
+    w(f"  DP + IPOPT          : {plan.status}, {plan.iterations} iterations, DP {report['dp_s']:.1f} s + IPOPT "
+      f"{report['ipopt_s']:.1f} s (+ {plan.build_s:.1f} s to build)"
+      f"{'  NOT the NLP: the DP plan, IPOPT failed' if plan.fallback else ''}\n")
     w(f"  replayed at 0.1 s   : {report['replay_fuel_kg']:.3f} kg ({report['replay_error_pct']:+.2f} % of the plan), "
       f"SOC within {report['replay_soc_max_dev_pp']:.2f} pp of the plan, end SOC {100 * report['replay_soc_end']:.1f} %"
       f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")

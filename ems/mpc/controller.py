@@ -304,8 +304,10 @@ class Mpc:
 def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1.0, sim_dt_s: float = 0.1,
             plan=None) -> Mpc:
     """The MPC for ``duty`` as planned: the preview from the reference run (``ems.optimal.demand``) and, unless the
-    horizon covers the whole duty, the NLP optimum's SOC trajectory as its terminal reference (``plan``:
-    one already solved on the same demand)."""
+    horizon covers the whole duty, the offline optimum's SOC trajectory as its terminal reference (``plan``:
+    one already solved on the same demand). The optimum is ``ems.optimal.nlp.optimize``'s: the DP-seeded NLP,
+    or the DP's own plan where IPOPT fails (its status in ``plan.status``), so that the reference exists
+    wherever the DP finds a plan."""
     from ems.optimal.demand import reference_demand
     from ems.optimal.nlp import optimize
     opts = options or MpcOptions()

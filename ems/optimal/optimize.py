@@ -1,5 +1,8 @@
 """``ems optimize``: the fuel-optimal split of a duty (``ems.optimal.nlp``), replayed in the simulator and set
 against the rule strategies on the same vehicle and duty (each ends at its start SOC, as the plan does).
+
+The report's keys are read by users' scripts: they are kept (``fuel_relaxed_kg`` is None since the NLP has
+no relaxed stage), and new ones are added beside them.
 """
 from __future__ import annotations
 
@@ -30,6 +33,8 @@ def plan_and_replay(vehicle, duty, *, dt_s=1.0, sim_dt_s=0.1, opts: NlpOptions |
         "dt_s": plan.dt_s, "soc_end": float(plan.soc[-1]), "engine_starts": plan.starts,
         "engine_on_s": float(np.sum(plan.on) * plan.dt_s),
         "stages": plan.stages, "wall_s": time.perf_counter() - t0,
+        "dp_fuel_kg": plan.dp_fuel_kg, "start_cost_kg": plan.start_cost_kg, "fallback": plan.fallback,
+        "dp_s": plan.stages["dp"]["solve_s"], "ipopt_s": plan.stages["ipopt"]["solve_s"],
     }
     report.update(replay_report(plan, result))
     return plan, result, report
