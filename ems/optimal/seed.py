@@ -1,12 +1,17 @@
 """From the DP's plan (``ems.optimal.dp``) to what the NLP (``ems.optimal.nlp``) solves: the engine's on/off
 sequence, the powers it keeps above the envelope's contact point, and the warm start.
 
-* **Sequence.** The DP's on/off, with two changes. The DP starts the engine at full power at once; the NLP
-  and the simulator ramp it (``ems.optimal.start_cost``). Where the ramp could not give, in the first
-  intervals of a run, what keeps the battery within ``MUST_ON_SHARE`` of its discharge limit at the DP's
-  SOC, the run starts earlier, by as many intervals as the ramp needs to reach that power (joining the run
-  before if they meet). Then the user's minimum on-time lengthens runs that are shorter, and off-gaps
-  shorter than the minimum off-time are kept on. The DP optimises neither time; they are imposed after.
+* **Intervals.** The DP may be solved on longer intervals than the NLP's (``coarsened``: means of the
+  demand, its largest traction peak) and its plan repeated on the NLP's (``refined``: on/off and powers
+  per long interval, the SOC linear between its boundaries).
+* **Sequence.** The DP's on/off, with three changes. An interval whose demand the battery alone cannot
+  serve at the DP's SOC is on (a DP on longer intervals sees only their means). The DP starts the engine at
+  full power at once; the NLP and the simulator ramp it (``ems.optimal.start_cost``): where the ramp could
+  not give, in the first intervals of a run, what keeps the battery within ``MUST_ON_SHARE`` of its
+  discharge limit at the DP's SOC, the run starts earlier, by as many intervals as the ramp needs to reach
+  that power (joining the run before if they meet). Then the user's minimum on-time lengthens runs that
+  are shorter, and off-gaps shorter than the minimum off-time are kept on. The DP optimises neither time;
+  they are imposed after.
 * **Lower bounds.** Where the DP runs the engine at or above the envelope's first contact point
   ``p_convex_W`` (``ems.optimal.casadi_plant``), the NLP keeps it there once the ramp can reach it: below,
   the envelope is a chord under the fuel curve, which the plant cannot burn. Where the DP idles or runs
