@@ -185,7 +185,7 @@ def _dp(task, vehicle, duty):
     from ems.optimal.dp import solve
     plan = solve(vehicle, _demand(task, vehicle, duty))
     return _replayed(task, vehicle, duty, plan, plan.fuel_soc_corrected_kg, solve_s=plan.solve_s,
-                     optimiser_starts=plan.starts)
+                     optimiser_starts=plan.starts, grid_tolerance_kg=plan.grid_tolerance_kg)
 
 
 def _bound(task, vehicle, duty):

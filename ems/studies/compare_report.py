@@ -20,7 +20,8 @@ CSV_COLUMNS = ("duty", "strategy", "vehicle", "completed", "status", "fuel_kg", 
                "optimiser_kg", "gap_bound_pct", "gap_dp_pct", "duration_min", "after_duty_min", "soc_end",
                "engine_starts", "engine_on_min", "idle_min", "time_lost_s", "energy_balance_rel",
                "replay_error_pct", "mpc_fallbacks", "qp_median_ms", "qp_p99_ms", "solve_s", "compute_s",
-               "recharge_kg", "recharge_s", "own_bound_kg", "gap_own_bound_pct")
+               "recharge_kg", "recharge_s", "own_bound_kg", "gap_own_bound_pct",
+               "grid_tolerance_kg")
 FIGURES = "figures"
 CSS = ("body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
        "table{border-collapse:collapse;margin:1em 0;font-size:0.9em}th,td{border:1px solid #bbb;padding:3px 7px}"

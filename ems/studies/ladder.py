@@ -24,6 +24,11 @@ def _value(row, key="fuel_soc_corrected_kg"):
     return float(row[key])
 
 
+def _dp_what(row):
+    tol = None if row is None else row.get("grid_tolerance_kg")
+    return "DP plan in its own model" + ("" if tol is None else f" (grid tolerance {tol:.3f} kg)")
+
+
 def ladder(rows: list[dict], rules: tuple[str, ...]) -> list[dict]:
     """The rungs of one duty's rows (``ems.studies.compare.tabulate``); ``rules``: the hybrid rules' names."""
     by = {r["strategy"]: r for r in rows}
@@ -31,7 +36,7 @@ def ladder(rows: list[dict], rules: tuple[str, ...]) -> list[dict]:
     best_rule = min(rule_rows, key=_value) if rule_rows else None
     candidates = [
         ("bound", _value(by.get("bound"), "optimiser_kg"), "lower bound of the reference trajectory, start SOC"),
-        ("dp model", _value(by.get("dp"), "optimiser_kg"), "DP plan in its own model"),
+        ("dp model", _value(by.get("dp"), "optimiser_kg"), _dp_what(by.get("dp"))),
         ("dp replayed", _value(by.get("dp")), "DP plan run in the simulator"),
         ("nlp replayed", _value(by.get("nlp")), "NLP plan run in the simulator"),
         ("mpc", _value(by.get("mpc")), "MPC in closed loop"),
