@@ -60,7 +60,7 @@ def main():
     print(f"| simulator, whole plant at 0.1 s | {sim['us_per_step']:.2f} us per step |")
     print(f"| NLP cold solve (build + IPOPT), 1-s intervals | {nlp['nlp_cold_s']:.1f} s ({nlp['iterations']:.0f} iterations) |")
     print(f"| DP solve, 601 SOC points x 52 controls | {dp['dp_s']:.1f} s |")
-    print(f"| lower bound (LP, HiGHS) | {dp['bound_s']:.2f} s |")
+    print(f"| lower bound (Lagrangian dual, every 0.1-s step) | {dp['bound_s']:.2f} s |")
     print(f"| MPC per control step (QP build + solve), median | {mpc['mpc_median_ms']:.2f} ms |")
     print(f"| MPC per control step, p99 | {mpc['mpc_p99_ms']:.2f} ms |")
     print(f"| lower bound | {bound:.3f} kg |")

@@ -36,7 +36,7 @@ def test_mpc_closes_the_loop_on_every_duty(mpc_runs, name):
     assert s["soc_end"] == pytest.approx(mpc.soc_end, abs=1e-3)
     assert s["energy_balance_rel"] < 1e-9
     assert rep["mpc_steps"] == pytest.approx(s["duration_s"] / mpc.control_dt_s, abs=2)
-    # the rounding never runs the engine for less than a block (30 s) unless the duty ends; 1 s of slack:
+    # the rounding never runs the engine for less than a block (block_s) unless the duty ends; 1 s of slack:
     # a start and a stop each take effect at a control step, so a run's length is known to one step
     on = result.series["engine_on"] > 0.5
     edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))

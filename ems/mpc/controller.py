@@ -19,7 +19,7 @@ Engine on/off: relaxation, rounding by blocks, minimum on-time
 -------------------------------------------------------------
 Where the engine's state is free, the QP's fuel is the envelope through the off point: it runs the engine
 a share ``g1 / P_best`` of an interval at the best point. The rounding is sum-up rounding (as the NLP's,
-``ems.optimal.nlp``) taken in closed loop over the next block (``block_s``, 30 s, or the minimum on-time if longer):
+``ems.optimal.nlp``) taken in closed loop over the next block (``block_s``, 10 s, or the minimum on-time if longer):
 
 * an engine that is off starts when the relaxed share over the next block reaches ``share_on`` (0.5: half
   a block of best-point running is wanted now), or when the battery alone cannot serve the demand within
@@ -126,7 +126,7 @@ class MpcOptions:
     control_dt_s: float = 1.0
     fine_s: float = 30.0         # the horizon's first part at the control step, then coarse_s intervals
     coarse_s: float = 10.0
-    block_s: float = 30.0        # shortest engine run of the rounding
+    block_s: float = 10.0        # shortest engine run of the rounding (tuned on the shipped duties: README)
     min_on_s: float = 0.0        # the user's minimum on-time (blocks are at least this long)
     share_on: float = 0.5
     share_stay: float = 0.4
