@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
+from sim.components import bus as bus_eq
 from sim.components import engine as eng_eq
 from sim.components import engine_control as ctl_eq
 from sim.components import generator as gen_eq
@@ -88,7 +89,7 @@ def bus_balance(p_trac, p_aux_req, p_gen_dc, p_dis_max, p_ch_max):
     """Stage 6, the bus: the battery takes the difference within its limits, the braking resistor any
     surplus, and a deficit leaves aux unserved (section IV.J). Returns (battery [W], resistor [W],
     aux served [W])."""
-    residual = p_trac + p_aux_req - p_gen_dc
+    residual = bus_eq.battery_power_W(p_trac, p_aux_req, p_gen_dc, 0.0)
     p_batt = min(max(residual, -p_ch_max), p_dis_max)
     rest = residual - p_batt
     p_res = -rest if rest < 0.0 else 0.0       # surplus: braking resistor

@@ -10,6 +10,7 @@ from sim.backend import _REGISTRY, on
 from sim.components import (
     aux,
     battery,
+    bus,
     engine,
     engine_control,
     generator,
@@ -74,6 +75,7 @@ def cases_for(v):
         (battery.terminal_voltage_V, lambda: (U(-1400, 1400), U(0.1, 1), b)),
         (battery.power_limits_W, lambda: (U(0.1, 1), 0.1, b)),
         (battery.soc_after, lambda: (U(0.1, 1), U(-1400, 1400), 0.1, b)),
+        (bus.battery_power_W, lambda: (U(-1e6, 1e6), U(0, 5e4), U(0, 4e5), U(0, 8e5))),
         (aux.aux_power_W, lambda: (1.0, 1.0, U(0, 4e5), 4.03e5, U(-1e6, 1e6), 1.46e6, 1.0, a)),
         (aux.engine_aux_W, lambda: (float(RNG.integers(0, 2)), U(-1e4, 4.5e5), e, m, a)),
         (aux.reservoir_pressure_bar, lambda: (U(8, 10), 1.0, 10.0, U(0, 1e6), 0.1, a)),
@@ -92,7 +94,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 49
+N_CASES = 50
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

@@ -65,8 +65,13 @@ import qpsolvers
 import scipy.sparse as sp
 
 from ems.optimal.casadi_plant import battery_rollout, plant_functions
+from sim import xp_numpy
+from sim.backend import on
+from sim.components import bus as bus_eq
 from sim.components.genset import best_charging_power_W
 from sim.units import J_PER_KWH
+
+battery_power_W = on(bus_eq.battery_power_W, xp_numpy)   # the bus, ``sim.components.bus``
 
 P_S = 1e5            # power unit [W]
 E_S = 1e6            # energy unit [J]
@@ -209,7 +214,7 @@ class HorizonQp:
         braking peak that the mean hides), ``committed[k]``: the engine must run in interval ``k``, and the
         offline optimum's SOC at the horizon's end. Returns the solution or its status."""
         t0 = time.perf_counter()
-        d = (p_trac_W + p_aux_W) / P_S
+        d = battery_power_W(p_trac_W, p_aux_W, 0.0, 0.0) / P_S   # the bus without the generator set
         c_fix = np.where(committed, self.model.fan_on_W / P_S, 0.0)
         a = self._battery_coefficients(committed)
         if x_warm is None:

@@ -63,8 +63,11 @@ from ems.optimal.envelopes import fuel_lines
 from sim import xp_numpy
 from sim.backend import on
 from sim.components import battery as bat_eq
+from sim.components import bus as bus_eq
 from sim.numba_cache import cached_njit
 from sim.state import E_AUX_UNSERVED
+
+battery_power_W = on(bus_eq.battery_power_W, xp_numpy)   # the bus, ``sim.components.bus``
 
 NOT_PROVED = ("quasi-static generator set: the rotor's kinetic energy (at most J (w_max^2 - w_idle^2) / 2) may "
               "lower a slowing step's fuel below the steady curve",)
@@ -193,7 +196,7 @@ class _Dual:
         self.xv, self.yv = _vertices(fl)
         self.c0 = aux.eng_fan_min_W
         self.c1 = (aux.eng_fan_max_W - aux.eng_fan_min_W) / eng.rated_power_W * min(1.0, eng.rated_power_W / fl.p_max_W)
-        base = dem.d_W + dem.a_W
+        base = battery_power_W(dem.d_W, dem.a_W, 0.0, 0.0)   # the bus without the engine and its cooling
         short = base - fl.p_max_W - self.bt.b_hi
         if np.any(short > 0.0):
             k = int(np.argmax(short))

@@ -57,6 +57,9 @@ from ems.optimal.start_cost import start_cost_kg
 from sim import xp_numpy
 from sim.backend import on
 from sim.components import battery as bat_eq
+from sim.components import bus as bus_eq
+
+battery_power_W = on(bus_eq.battery_power_W, xp_numpy)   # the bus, ``sim.components.bus``
 
 INFEASIBLE_KG = 1e9
 
@@ -158,8 +161,9 @@ def _solve_on_grid(vehicle, demand: Demand, opts: DpOptions) -> DpPlan:
     starts = int(np.sum(np.diff(np.concatenate([[0.0], engine_on])) > 0.5))
     p_aux = demand.p_aux_base_W + fan_c[choice]
     p_ch = bellman.limits(soc[:-1], dt, bellman.bat)[1]
-    pb = np.maximum(demand.p_trac_W + p_aux - p_gen, -p_ch)       # as in ``_Bellman.transition``
-    p_res = pb - (demand.p_trac_W + p_aux - p_gen)
+    residual = battery_power_W(demand.p_trac_W, p_aux, p_gen, 0.0)
+    pb = np.maximum(residual, -p_ch)       # as in ``_Bellman.transition``
+    p_res = pb - residual
     fuel = float(np.sum(fuel_rate) * dt + starts * bellman.start)
     return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, p_res_W=p_res, p_aux_W=p_aux,
                   soc=soc, fuel_kgps=fuel_rate, fuel_kg=fuel,
@@ -182,7 +186,6 @@ class _Bellman:
         self.grid = np.linspace(self.bat.soc_min, self.bat.soc_max, opts.soc_points)
         self.p_dis, self.p_ch = self.limits(self.grid, self.dt, self.bat)
         self.p_c, self.fuel_c, self.fan_c = _controls(vehicle, opts.levels, opts.levels_W)
-        self.fan_minus_p = self.fan_c - self.p_c       # a control's share of the battery's power
         self.fuel_dt = self.fuel_c[1:] * self.dt       # an on-level's fuel over the interval
         self.start = start_cost_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
         self.step = self.grid[1] - self.grid[0]
@@ -195,7 +198,8 @@ class _Bellman:
     def transition(self, k, soc, pdis, pch):
         """Next SOC [len(soc), C] for every control at the SOCs ``soc``, and whether it is feasible."""
         bat = self.bat
-        pb = self.demand.p_trac_W[k] + self.demand.p_aux_base_W[k] + self.fan_minus_p[None, :]
+        pb = battery_power_W(self.demand.p_trac_W[k], self.demand.p_aux_base_W[k] + self.fan_c[None, :],
+                             self.p_c[None, :], 0.0)
         pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
         ok = pb <= pdis[:, None] + 1e-6
         s = soc[:, None]   # broadcast against the controls: the SOC's own terms once per SOC

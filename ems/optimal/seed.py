@@ -30,6 +30,9 @@ import numpy as np
 from sim import xp_numpy
 from sim.backend import on as on_backend
 from sim.components import battery as bat_eq
+from sim.components import bus as bus_eq
+
+battery_power_W = on_backend(bus_eq.battery_power_W, xp_numpy)   # the bus, ``sim.components.bus``
 
 MUST_ON_SHARE = 0.98   # the battery is planned to at most this share of its discharge limit after a start
 
@@ -131,5 +134,5 @@ def refined(dp_plan, demand):
     p_aux = demand.p_aux_base_W + fan
     p_gen, p_res = rep(dp_plan.p_gen_W), rep(dp_plan.p_res_W)
     return replace(dp_plan, dt_s=demand.dt_s, t_s=demand.t_s, on=rep(dp_plan.on), p_gen_W=p_gen, p_res_W=p_res,
-                   p_aux_W=p_aux, p_batt_W=demand.p_trac_W + p_aux + p_res - p_gen, soc=soc,
+                   p_aux_W=p_aux, p_batt_W=battery_power_W(demand.p_trac_W, p_aux, p_gen, p_res), soc=soc,
                    fuel_kgps=rep(dp_plan.fuel_kgps), demand=demand)

@@ -49,7 +49,12 @@ from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
 from ems.optimal.jit import CompiledNlp, compiler_available
 from ems.optimal.start_cost import first_interval_cap_W
+from sim import xp_casadi
+from sim.backend import on
+from sim.components import bus as bus_eq
 from sim.units import J_PER_KWH
+
+battery_power_W = on(bus_eq.battery_power_W, xp_casadi)   # the bus, ``sim.components.bus``
 
 P_SCALE_W = 1e5   # powers in units of 100 kW,
 E_SCALE_J = 1e6   # stored energy in MJ relative to the start (a 100 kW interval of 1 s moves it by 0.1),
@@ -121,7 +126,8 @@ class SplitProblem:
         fan0 = float(f.engine_aux(1.0, a))
         fan = u * fan0 + (f.engine_aux.map(n)(np.ones((1, n)), (a + b * p).T).T - fan0)
         p_aux = ca.DM(demand.p_aux_base_W) + fan
-        p_batt = ca.DM(demand.p_trac_W) + p_aux + r * P_SCALE_W - p - e * P_SCALE_W
+        # the bus (``sim.components.bus``) with the unserved traction demand ``e`` taken off
+        p_batt = battery_power_W(ca.DM(demand.p_trac_W) - e * P_SCALE_W, p_aux, p, r * P_SCALE_W)
         soc = self.soc0 + z * (E_SCALE_J / self.c_j)
         soc_next, _, _, p_dis, p_ch = f.battery.map(n)(soc[:n].T, p_batt.T)
         p_prev = ca.vertcat(0.0, p[:n - 1])
