@@ -3,8 +3,9 @@
 the NLP, the MPC and the rules on it, each run in the simulator.
 
 Prints every figure at the start SOC (``fuel_soc_corrected_kg``: the simulator's recharge) and checks the
-order bound <= DP replayed <= NLP replayed <= best rule, and that no run is below the bound of its own
-trajectory. Last line: bound_kg=... dp_kg=... nlp_kg=... mpc_kg=... best_rule_kg=... order_ok=<bool>.
+order bound <= DP replayed <= NLP replayed <= best rule (strictly, and with the DP's grid tolerance between
+the DP and the NLP, which may beat it by that much), and that no run is below the bound of its own
+trajectory. Last line: bound_kg=... dp_kg=... nlp_kg=... mpc_kg=... best_rule_kg=... order_ok=<bool> ...
 Usage: python benchmarks/measured_shift.py [--duties 1,3,5,7] [--seed S] [--out DIR]
 """
 import argparse
@@ -75,9 +76,14 @@ def main():
         rules[name], good = report(name, simulate(vehicle, trace, make_controller(name, vehicle)), t0)
         ok &= good
     fig["best_rule"] = min(rules.values())
+    tol = dp_plan.grid_tolerance_kg or 0.0
     order = fig["bound"] <= fig["dp"] <= fig["nlp"] <= fig["best_rule"]
-    print(f"order bound <= DP <= NLP <= best rule: {order}; every run at or above its own bound: {ok}")
-    print(" ".join(f"{k}_kg={v:.3f}" for k, v in fig.items()) + f" order_ok={order and ok}")
+    within = fig["bound"] <= min(fig["dp"], fig["nlp"]) and fig["dp"] <= fig["nlp"] + tol \
+        and max(fig["dp"], fig["nlp"]) <= fig["best_rule"]
+    print(f"order bound <= DP <= NLP <= best rule: {order}; with the DP's grid tolerance ({tol:.3f} kg): {within}; "
+          f"every run at or above its own bound: {ok}")
+    print(" ".join(f"{k}_kg={v:.3f}" for k, v in fig.items()) + f" dp_tolerance_kg={tol:.3f} order_ok={order and ok} "
+          f"order_within_tolerance_ok={within and ok}")
 
 
 if __name__ == "__main__":
