@@ -22,12 +22,16 @@ gap to the DP is its replay error.
 
 The optima (NLP, DP, bound) and the MPC's preview are for the trajectory the train control drives in the
 battery-preferred run (``ems.optimal.demand``); the rules' and the MPC's runs drive their own, which differs by
-the power limits only (the reported ``time_lost_s``).
+the power limits only (the reported ``time_lost_s``). The ``bound`` row bounds the reference trajectory up to
+the duty's end at the start SOC; every simulated run is also set against the bound of its own trajectory
+and end SOC (``own_bound_kg``, ``gap_own_bound_pct``: no split of what that run drove can burn less), and
+each duty's rows give its gap ladder (``ems.studies.ladder``).
 
 Choices made here (also in the report):
 
-* the decision interval ``step_s`` of the NLP, the DP, the bound's data and the MPC's control step is one
-  option (1 s by default); the bound merges intervals into 5-s blocks whatever the step (``ems.optimal.bound``);
+* the decision interval ``step_s`` of the NLP and the DP and the MPC's control step is one
+  option (1 s by default); the bound works on every plant step whatever the decision interval
+  (``ems.optimal.bound``);
 * a strategy that fails (the solver's status, a duty it cannot complete) is a row with its status and
   no numbers, the others still run, and the command exits with 1;
 * the power-split figure shows the best and the worst strategy among those with a battery (the diesel's
@@ -59,7 +63,7 @@ class Setup:
     baseline: str                # the conventional vehicle's case file (for ``conventional``)
     dt_s: float = 0.1            # plant step
     step_s: float = 1.0          # decision interval of the optimisers and control step of the MPC
-    own_bounds: bool = True      # every run also against the bound of its own trajectory (1-2 s a run)
+    own_bounds: bool = True      # every run also against the bound of its own trajectory (2-5 s a run)
 
 
 @dataclass(frozen=True)
