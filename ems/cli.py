@@ -76,7 +76,8 @@ def _optimize_parser(sub):
     o.add_argument("--vehicle", default="cases/vehicles/hybrid744.toml", help="vehicle case (TOML, with a battery)")
     o.add_argument("--duty", default="cases/duties/duty5.toml", help="duty case")
     o.add_argument("--method", default="nlp", choices=["nlp", "dp", "bound"],
-                   help="nlp: CasADi + IPOPT (default); dp: dynamic programming; bound: certified lower bound (LP)")
+                   help="nlp: the DP-seeded NLP, CasADi + IPOPT (default); dp: dynamic programming; "
+                        "bound: lower bound of the reference trajectory (Lagrangian dual, not certified)")
     o.add_argument("--soc-points", type=count_named("--soc-points"), default=601,
                    help="dp, and the DP that gives the nlp its engine sequence: SOC grid points")
     o.add_argument("--levels", type=count_named("--levels"), default=51,
