@@ -5,9 +5,8 @@ Method
 1. **Engine on/off from the DP** (``ems.optimal.dp``): global on its grid, with every start charged the fuel
    the simulator's start burns beyond the same energy at the best point (``ems.optimal.start_cost``), so that
    it plans no start the plant pays more for than it saves. The on/off decision is what an NLP cannot make
-   (a relaxation, then a rounding, then a re-solve, which the previous versions did, left plans above the DP's
-   and could fail outright); the DP makes it on its grid and never fails where a plan exists. It is solved
-   on intervals of ``seed_dt_s`` (2 s; the demand's own if longer: ``ems.optimal.seed.coarsened``) and its
+   (a relaxation, a rounding and a re-solve leave plans above the DP's and can fail outright); the DP makes
+   it on its grid and never fails where a plan exists. It is solved on intervals of ``seed_dt_s`` (2 s; the demand's own if longer: ``ems.optimal.seed.coarsened``) and its
    plan repeated on the demand's intervals. The DP's error is the interpolation of its cost-to-go between
    SOC grid points, made once per interval, and it grows as the intervals shrink and the SOC moves less
    than a grid step in each: on the NLP's own short intervals the DP would choose its sequence from a
@@ -23,7 +22,7 @@ Method
 ``fuel_kg`` is the plan's fuel from the generator set's own equations (``genset``) plus, per start, the start
 cost beyond the NLP's own interval ramp (``start_cost_kg(vehicle, dt)``: mostly the rotor's spin-up): the
 number the simulator's replay is checked against (``ems.optimal.plan_follower``). The DP's own figure is
-``dp_fuel_kg``. ``fuel_relaxed_kg`` is None: there is no relaxed stage any more (the field and the JSON key
+``dp_fuel_kg``. ``fuel_relaxed_kg`` is None: there is no relaxed stage (the field and the JSON key
 stay, for the scripts that read them).
 
 What can go wrong, and what happens
