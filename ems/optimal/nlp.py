@@ -6,8 +6,8 @@ Method
    the simulator's start burns beyond the same energy at the best point (``ems.optimal.start_cost``), so that
    it plans no start the plant pays more for than it saves. The on/off decision is what an NLP cannot make
    (a relaxation, a rounding and a re-solve leave plans above the DP's and can fail outright); the DP makes
-   it on its grid and never fails where a plan exists. It is solved on intervals of ``seed_dt_s`` (2 s; the demand's own if longer: ``ems.optimal.seed.coarsened``) and its
-   plan repeated on the demand's intervals. The DP's error is the interpolation of its cost-to-go between
+   it on its grid and never fails where a plan exists. It is solved on intervals of ``seed_dt_s`` (2 s; the
+   demand's own if longer: ``ems.optimal.seed.coarsened``) and its plan repeated on the demand's intervals. The DP's error is the interpolation of its cost-to-go between
    SOC grid points, made once per interval, and it grows as the intervals shrink and the SOC moves less
    than a grid step in each: on the NLP's own short intervals the DP would choose its sequence from a
    blurred cost-to-go. A sequence in steps of a few seconds leaves the NLP little to lose (its powers are
