@@ -60,11 +60,13 @@ def main():
     demand = demand_from_run(ref, 1.0)
     t0 = time.perf_counter()
     dp_plan = solve(vehicle, demand)
-    fig["dp"], good = report("dp replayed", simulate(vehicle, trace, PlanFollower.from_plan(dp_plan, vehicle, name="dp")), t0)
+    replay = simulate(vehicle, trace, PlanFollower.from_plan(dp_plan, vehicle, name="dp"))
+    fig["dp"], good = report("dp replayed", replay, t0)
     ok &= good
     t0 = time.perf_counter()
     plan = optimize(vehicle, demand)
-    fig["nlp"], good = report("nlp replayed", simulate(vehicle, trace, PlanFollower.from_plan(plan, vehicle, name="nlp")), t0)
+    replay = simulate(vehicle, trace, PlanFollower.from_plan(plan, vehicle, name="nlp"))
+    fig["nlp"], good = report("nlp replayed", replay, t0)
     ok &= good
     t0 = time.perf_counter()
     mpc = mpc_for(vehicle, trace, MpcOptions(), plan=plan)

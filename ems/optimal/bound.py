@@ -16,8 +16,9 @@ estimates below are lower ones, which is what a non-negative price needs). The
 inner minimum separates into steps, but for the engine cooling, which the plant takes from the PREVIOUS
 step's engine state (``sim.sources.aux_demand``), and the engine controller's power ramp after a start: a
 recursion over the engine's state (off; on in its j-th step since a start; on beyond the ramp) carries
-both (``_ramp_states``). ``bound`` maximises ``L`` over ``lambda`` (it is concave; bisection on its subgradient, the stored
-energy used minus the run's) and returns the largest value found: each value is a bound by itself.
+both (``_ramp_states``). ``lower_bound`` maximises ``L`` over ``lambda`` (it is concave; bisection on its
+subgradient, the stored energy used minus the run's) and returns the largest value found: each value is a
+bound by itself.
 
 What each term rests on:
 
@@ -27,8 +28,8 @@ What each term rests on:
 * battery: with current ``I`` the stored energy falls by ``U_oc I dt = (b + R I^2) dt`` (eqs. 11-12), and
   ``|I|`` for a terminal power is largest at the least open-circuit voltage, so ``i(b) >= l(b)``, the
   internal power at the largest open-circuit voltage ``U`` (exact, no tangents); ``b`` is within the largest
-  discharge and charge powers of any SOC (``_Battery``: at the largest open-circuit voltage and rated current); a surplus beyond the charge limit goes to
-  the resistor or the brakes at no cost;
+  discharge and charge powers of any SOC (``_Battery``: at the largest open-circuit voltage and rated
+  current); a surplus beyond the charge limit goes to the resistor or the brakes at no cost;
 * cooling: the fan draws ``fan_min + (fan_max - fan_min) clip(P_eng / P_rated, 0, 1)`` after a running step,
   with ``P_eng >= P`` in a quasi-static step: the constant part enters the next step's bus exactly (the
   recursion's state), the load part ``c1 P`` at least at the least slope ``l'`` of the next step's range;
