@@ -162,7 +162,7 @@ def answers(table) -> list[str]:
         if d["dp_kg"] is not None:
             parts.append(f"at best (DP) {d['dp_kg']:.2f} kg")
         if d["bound_kg"] is not None:
-            parts.append(f"and no strategy can burn less than {d['bound_kg']:.2f} kg")
+            parts.append(f"and no split of the reference run's trajectory can burn less than {d['bound_kg']:.2f} kg")
         out.append("* " + parts[0] + " " + "; ".join(parts[1:]) + ".")
     return out
 
