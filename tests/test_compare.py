@@ -115,7 +115,9 @@ def assert_markdown_shows(md, results):
         assert cells[5] == ("0.0" if strategy == "bound" else f"{r['gap_bound_pct']:+.1f}"), strategy
         assert cells[6] == f"{r['gap_dp_pct']:+.1f}", strategy
         if strategy != "bound":
-            assert cells[7] == f"{r['duration_min']:.1f}" and cells[9] == str(r["engine_starts"]), strategy
+            own = r.get("gap_own_bound_pct")
+            assert cells[7] == ("-" if own is None else f"{own:+.1f}"), strategy
+            assert cells[8] == f"{r['duration_min']:.1f}" and cells[10] == str(r["engine_starts"]), strategy
     total = re.search(r"\| mpc \| 1 of 1 \| ([0-9.]+) \|", md)
     assert total and float(total.group(1)) == pytest.approx(by["mpc"]["fuel_soc_corrected_kg"], abs=0.005)
 

@@ -99,15 +99,15 @@ def _gap(x):
 
 
 DUTY_HEADER = ("| strategy | vehicle | fuel kg | at start SOC kg | optimiser kg | gap to bound % | gap to DP % | "
-               "duration min | end SOC % | starts | engine on min | idle min | status |")
+               "gap to own bound % | duration min | end SOC % | starts | engine on min | idle min | status |")
 
 
 def duty_table(d) -> list[str]:
-    lines = [DUTY_HEADER, "|---|---|" + "---:|" * 10 + "---|"]
+    lines = [DUTY_HEADER, "|---|---|" + "---:|" * 11 + "---|"]
     for r in d["rows"]:
         if r["strategy"] == "bound":
             lines.append(f"| **lower bound** | {r['vehicle']} | - | **{_f(r['fuel_soc_corrected_kg'])}** | "
-                         f"{_f(r['optimiser_kg'])} | 0.0 | {_gap(r['gap_dp_pct'])} | - | - | - | - | - | {r['status']} |")
+                         f"{_f(r['optimiser_kg'])} | 0.0 | {_gap(r['gap_dp_pct'])} | - | - | - | - | - | - | {r['status']} |")
             continue
         name = f"**{r['strategy']}**" if r["strategy"] == d["best"] else r["strategy"]
         status = "completed" if r.get("completed") else f"**{r['status']}**"
@@ -118,7 +118,7 @@ def duty_table(d) -> list[str]:
         lines.append(
             f"| {name} | {r['vehicle']} | {_f(r.get('fuel_kg'))} | {_f(r.get('fuel_soc_corrected_kg'))} | "
             f"{_f(r.get('optimiser_kg'))} | {_gap(r.get('gap_bound_pct'))} | {_gap(r.get('gap_dp_pct'))} | "
-            f"{_f(r.get('duration_min'), 1)} | {_f(r.get('soc_end'), pct=True)} | {r.get('engine_starts', '-')} | "
+            f"{_gap(r.get('gap_own_bound_pct'))} | {_f(r.get('duration_min'), 1)} | {_f(r.get('soc_end'), pct=True)} | {r.get('engine_starts', '-')} | "
             f"{_f(r.get('engine_on_min'), 1)} | {_f(r.get('idle_min'), 1)} | {status} |")
     return lines
 
@@ -189,7 +189,8 @@ def report_md(table, figures: list[str]) -> str:
               "preview are for the trajectory of the battery-preferred run; the lower bound holds for any split of "
               "it up to the duty's end at the start SOC (`ems/optimal/bound.py`; not certified: it assumes a "
               "quasi-static generator set), and every run is also measured against the bound of its own "
-              "trajectory and end SOC (`own_bound_kg`, `gap_own_bound_pct` in the CSV and JSON). The gap ladder "
+              "trajectory and end SOC (*gap to own bound*, its raw fuel against that bound; `own_bound_kg`, "
+              "`gap_own_bound_pct` in the CSV and JSON). The gap ladder "
               "of each duty shows the fuel rung by rung, from the bound to the best rule (`ems/studies/ladder.py`). The least fuel of a duty is in bold. The method and the choices made are in "
               "`ems/studies/compare.py`.")]
     for d in duties:
