@@ -84,14 +84,17 @@ def test_no_run_below_the_bound_of_its_own_trajectory(hybrid744, short_duty):
 
 def test_a_run_that_empties_the_battery_has_a_bound_of_its_own(hybrid744):
     """Battery-preferred with ``soc_end = 0.7`` on duty 5 never starts the engine: the bound of its trajectory
-    at its own (lower) end SOC is zero, and the bound at the start SOC of the same trajectory is well above it
-    (the energy has to be made good)."""
+    at its own (lower) end SOC is zero, and at the start SOC it is the reference trajectory's (the same rule's
+    driving up to the duty's end: the run has no after-duty charge, so the two differ only where the engine's
+    absence changed a power limit; 0.1 %)."""
+    from ems.optimal.bound import reference_bound
+    from ems.optimal.demand import reference_run
     duty = load_duty(CASES / "duties" / "duty5.toml")
     r = simulate(hybrid744, duty, make_controller("battery-preferred", hybrid744, soc_end=0.7))
     assert r.summary()["fuel_kg"] == 0.0
     assert run_bound(r).lower_bound_kg == pytest.approx(0.0, abs=1e-9)
     at_start = run_bound(r, soc_end=hybrid744.battery.soc_initial).lower_bound_kg
-    assert at_start > 5.0
+    assert at_start == pytest.approx(reference_bound(reference_run(hybrid744, duty)).lower_bound_kg, rel=1e-3)
 
 
 def test_the_step_minimum_is_exact(hybrid744):

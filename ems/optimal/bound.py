@@ -100,7 +100,10 @@ class _Battery:
     """``l(b)`` and its slope at the largest open-circuit voltage; the terminal power range of any SOC."""
 
     def __init__(self, bat):
-        self.u = float(np.max(on(bat_eq.open_circuit_V, xp_numpy)(np.asarray(bat.ocv_soc), bat)))
+        ocv = on(bat_eq.open_circuit_V, xp_numpy)(np.asarray(bat.ocv_soc), bat)
+        self.bat, self.soc_top = bat, float(bat.ocv_soc[int(np.argmax(ocv))])   # where the OCV is largest
+        self._current = on(bat_eq.current_A, xp_numpy)
+        self.u = float(np.max(ocv))
         self.r = float(on(bat_eq.resistance_ohm, xp_numpy)(bat))
         i_ch = bat.max_charge_current_A
         self.b_lo = -(self.u * i_ch + self.r * i_ch * i_ch)
@@ -110,7 +113,8 @@ class _Battery:
         self.b_hi = self.u * i_dis - self.r * i_dis * i_dis
 
     def internal(self, b):
-        return self.u * 2.0 * b / (self.u + np.sqrt(np.maximum(self.u * self.u - 4.0 * self.r * b, 0.0)))
+        """``l(b)`` [W]: the open-circuit voltage times the current (eqs. 11-12) at the largest OCV."""
+        return self.u * self._current(b, self.soc_top, self.bat)
 
     def slope(self, b):
         return self.u / np.sqrt(np.maximum(self.u * self.u - 4.0 * self.r * b, 1e-30))

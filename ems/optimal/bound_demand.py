@@ -66,10 +66,11 @@ def traction_power_low_W(force_N, v_mean_mps, u_lo, u_hi, mot):
     dc = on(mot_eq.traction_dc_power_W, xp_numpy)
     omega = on(mot_eq.shaft_speed_radps, xp_numpy)(v_mean_mps, mot)
     m = on(mot_eq.motor_torque_for_force_Nm, xp_numpy)(force_N, mot)
-    ratio = omega / mot.rated_speed_radps
-    a = mot.noload_loss_W * ratio / mot.rated_voltage_V ** 2
-    m_n = mot.rated_power_W / mot.rated_speed_radps
-    b = mot.joule_loss_W * m * m * (mot.rated_voltage_V * ratio) ** 2 / m_n ** 2
+    # in field weakening the no-load loss is A x and the Joule loss B / x in x = U1^2 (eqs. 14, 16, 20): A and B
+    # from the motor's own equations at the lowest voltage, where the weakening is deepest
+    u1 = np.maximum(on(mot_eq.terminal_voltage_V, xp_numpy)(omega, u_lo, mot), 1e-9)
+    a = on(mot_eq.noload_loss_W, xp_numpy)(omega, u_lo, mot) / u1 ** 2
+    b = on(mot_eq.joule_coeff_W_per_Nm2, xp_numpy)(omega, u_lo, mot) * m * m * u1 ** 2
     x_star = np.sqrt(b / np.maximum(a, 1e-300))
     u_star = np.clip(np.sqrt(x_star) / mot.voltage_per_dc, u_lo, u_hi)
     active = (force_N != 0.0).astype(float)
@@ -91,9 +92,9 @@ def compressor_energy_J(result, series, f_total, f_e, vm):
     aux, dt = result.vehicle.aux, result.dt_s
     vehicles = vehicles_in_train(result, series)
     mech_W = np.maximum(f_e - f_total, 0.0) * vm
-    used = np.sum(aux.leak_m3ps_per_vehicle * vehicles + aux.air_per_brake_m3_per_MJ * 1e-6 * mech_W) * dt
-    peak_use = float(np.max(aux.leak_m3ps_per_vehicle * vehicles + aux.air_per_brake_m3_per_MJ * 1e-6 * mech_W)) * dt
-    swing = (aux.p_off_bar - aux.p_on_bar) * aux.reservoir_m3 + peak_use
+    flow = aux.leak_m3ps_per_vehicle * vehicles + aux.air_per_brake_m3_per_MJ * 1e-6 * mech_W   # air out [m3/s]
+    used = float(np.sum(flow)) * dt
+    swing = (aux.p_off_bar - aux.p_on_bar) * aux.reservoir_m3 + float(np.max(flow)) * dt
     return max(used - swing, 0.0) / aux.compressor_flow_m3ps * aux.compressor_W
 
 
