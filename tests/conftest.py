@@ -56,8 +56,9 @@ def plans(hybrid744):
 
 @pytest.fixture(scope="session")
 def dp_duty6(plans, hybrid744):
-    """The DP of duty 6 (the shortest shipped duty) at 1 s with its grid tolerance, on 301 and on the default
-    601 SOC points (each solved again with its step halved); shared by the DP and the NLP tests."""
+    """The DP of duty 6 (the shortest shipped duty) at 1 s: refined from 301 to 1201 SOC points whatever the
+    tolerance (301, 601, 1201), and with the default options; shared by the DP and the NLP tests."""
     from ems.optimal.dp import DpOptions, solve
     demand = plans["duty6"][0].demand
-    return solve(hybrid744, demand, DpOptions(soc_points=301)), solve(hybrid744, demand)
+    ladder = solve(hybrid744, demand, DpOptions(soc_points=301, tolerance_rel=0.0, max_soc_points=1201))
+    return ladder, solve(hybrid744, demand)

@@ -44,7 +44,7 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
     d = np.array([300e3, -200e3, 0.0, 400e3, 100e3, 0.0])
     demand = Demand(dt_s=dt, t_s=np.arange(n) * dt, p_trac_W=d, p_aux_base_W=np.zeros(n),
                     p_trac_max_W=np.maximum(d, 0), v_mps=np.ones(n), duration_s=n * dt, reference={})
-    opts = DpOptions(soc_points=101, levels_W=(100e3, 200e3, 300e3), start_cost_kg=0.0)
+    opts = DpOptions(soc_points=101, levels_W=(100e3, 200e3, 300e3), start_cost_kg=0.0, grid_tolerance=False)
     plan = solve(veh, demand, opts)
     p_c, fuel_c, fan_c = dp_mod._controls(veh, 0, opts.levels_W)
     current, soc_after = on(bat_eq.current_A, xp_numpy), on(bat_eq.soc_after, xp_numpy)
@@ -67,15 +67,21 @@ def test_dp_matches_enumeration_on_a_tiny_case(hybrid744):
 
 
 def test_dp_grid_tolerance_shrinks_with_refinement(dp_duty6):
-    """Duty 6: the grid tolerance (the fuel's change when the SOC step is halved) falls as the grid is refined,
-    301 -> 601 -> 1201 points, to below 0.5 % of the fuel at the default 601; the refinements are nested, so
-    the 601-point figure is the same in both."""
-    coarse, default = dp_duty6
-    assert default.grid_tolerance_kg < coarse.grid_tolerance_kg
-    assert default.grid_tolerance_kg < 0.005 * default.fuel_soc_corrected_kg
-    assert coarse.grid["refined_fuel_soc_corrected_kg"] == pytest.approx(default.fuel_soc_corrected_kg, rel=1e-12)
-    assert default.grid_tolerance_kg == pytest.approx(
-        abs(default.fuel_soc_corrected_kg - default.grid["refined_fuel_soc_corrected_kg"]), rel=1e-12)
+    """Duty 6: the figure's change when the SOC step is halved falls as the grid is refined, 301 -> 601 ->
+    1201 points; the default refinement stops once that change is within ``tolerance_rel`` (0.3 %) of the
+    figure, returns the finest grid's plan and reports the last change as its tolerance. The grids are
+    nested, so the default's 1201-point plan is the ladder's (same solve, to round-off)."""
+    ladder, default = dp_duty6
+    (n0, f0), (n1, f1), (n2, f2) = ladder.grid["refinements"]
+    assert (n0, n1, n2) == (301, 601, 1201) and ladder.grid["plan_soc_points"] == 1201
+    assert abs(f2 - f1) < abs(f1 - f0)
+    assert ladder.fuel_soc_corrected_kg == pytest.approx(f2, rel=1e-12)
+    steps = default.grid["refinements"]
+    assert steps[0][0] == 601 and default.grid["plan_soc_points"] == steps[-1][0]
+    assert default.grid_tolerance_kg == pytest.approx(abs(steps[-1][1] - steps[-2][1]), rel=1e-12)
+    assert default.grid_tolerance_kg <= 0.003 * default.fuel_soc_corrected_kg or steps[-1][0] == 2401
+    if steps[-1][0] == 1201:
+        assert default.fuel_soc_corrected_kg == pytest.approx(f2, rel=1e-9)
 
 
 def test_cli_dp_and_bound_json(tmp_path, capsys):

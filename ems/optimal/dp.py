@@ -27,15 +27,17 @@ backend, ``sim.backend.on``):
 Grid tolerance
 --------------
 Linear interpolation of the cost-to-go between SOC grid points is the DP's main error, and it shrinks as
-the grid is refined. ``solve`` therefore solves once more on the nested grid with every interval halved
-(``2 soc_points - 1`` points over the same window) and reports ``grid_tolerance_kg``, the difference of the
-two figures at the start SOC, with the refined figure in ``grid``. The refinement rather than a coarsening:
-on some duties half of the default grid is still far from converged, so that a coarser second solve would
-report the coarse grid's error, not this one's. If the error falls at least in proportion to the grid step
-(and keeps its sign), the refined figure is within the tolerance of the grid-free optimum and the
-default grid's within about twice it. It costs two solves more (the refined grid has twice the points);
-``DpOptions.grid_tolerance=False`` skips it (``grid_tolerance_kg`` is then None), e.g. where the DP only
-seeds the NLP.
+the grid is refined. ``solve`` therefore solves again on the nested grid with every interval halved
+(``2 soc_points - 1`` points over the same window), and again, until two successive figures at the start
+SOC differ by at most ``DpOptions.tolerance_rel`` of the finer one or the next grid would exceed
+``DpOptions.max_soc_points``. The plan returned is the finest grid's, and ``grid_tolerance_kg`` is the
+difference of its figure and the one before it (``grid["refinements"]`` lists every grid and figure). The
+refinement rather than a coarsening: on some duties half of the default grid is still far from converged,
+so that a coarser second solve would report the coarse grid's error, not this one's. If the error falls at
+least in proportion to the grid step (and keeps its sign), the finest figure is within the tolerance of the
+grid-free optimum. Each refinement doubles the points and so the time; ``DpOptions.grid_tolerance=False``
+skips them (the plan is then the ``soc_points`` grid's and ``grid_tolerance_kg`` None), e.g. where the DP
+only seeds the NLP.
 
 Infeasible states carry the cost ``INFEASIBLE_KG`` (not infinity, so that linear interpolation between a
 feasible and an infeasible grid point stays a very large, finite number); a cost-to-go at or above half of it
@@ -72,11 +74,13 @@ class DpError(RuntimeError):
 
 @dataclass(frozen=True)
 class DpOptions:
-    soc_points: int = 601  # 301 leaves 0.6 % of interpolation error on 1-s steps; 601 -> 1201 moves 0.1 %
+    soc_points: int = 601  # the first grid: 601 -> 1201 points moves 0.1 % on duty 5, 1.1 % on duty 1
     levels: int = 51
     start_cost_kg: float | None = None   # None: calibrated on the simulator (``ems.optimal.start_cost``)
     levels_W: tuple | None = None        # explicit on-levels [W] instead of ``levels`` (and the best point)
-    grid_tolerance: bool = True          # solve again with the SOC step halved for ``grid_tolerance_kg``
+    grid_tolerance: bool = True          # refine the SOC grid for ``grid_tolerance_kg`` (module docstring)
+    tolerance_rel: float = 0.003         # refine until two grids' figures differ by at most this share
+    max_soc_points: int = 2401           # the finest grid the refinement may reach (time doubles per step)
     soc_end: float | None = None         # terminal SOC (within one grid step); None: the start SOC
 
 
@@ -101,7 +105,7 @@ class DpPlan:
     grid: dict
     p_max_W: float
     demand: Demand
-    grid_tolerance_kg: float | None = None  # |fuel at the start SOC, this grid - the halved step's| (None: skipped)
+    grid_tolerance_kg: float | None = None  # |fuel at the start SOC, this grid - the one before| (None: skipped)
 
     @property
     def steps(self) -> int:
@@ -132,7 +136,7 @@ def _controls(vehicle, levels, levels_W=None):
 
 
 def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
-    """The DP's optimum on ``opts``' grid, with its grid tolerance (module docstring) unless
+    """The DP's optimum on ``opts``' grid, refined until its grid tolerance is met (module docstring), unless
     ``opts.grid_tolerance`` is False."""
     opts = opts or DpOptions()
     if not vehicle.battery.present:
@@ -140,10 +144,19 @@ def solve(vehicle, demand: Demand, opts: DpOptions | None = None) -> DpPlan:
     t0 = time.perf_counter()
     plan = _solve_on_grid(vehicle, demand, opts)
     if opts.grid_tolerance:
-        fine_points = 2 * opts.soc_points - 1   # every interval halved: the nested grid
-        fine = _solve_on_grid(vehicle, demand, replace(opts, soc_points=fine_points))
-        plan.grid_tolerance_kg = abs(plan.fuel_soc_corrected_kg - fine.fuel_soc_corrected_kg)
-        plan.grid.update(refined_soc_points=fine_points, refined_fuel_soc_corrected_kg=fine.fuel_soc_corrected_kg)
+        refinements = [[opts.soc_points, plan.fuel_soc_corrected_kg]]
+        points = opts.soc_points
+        while 2 * points - 1 <= max(opts.max_soc_points, 2 * opts.soc_points - 1):
+            points = 2 * points - 1   # every interval halved: the nested grid
+            fine = _solve_on_grid(vehicle, demand, replace(opts, soc_points=points))
+            tolerance_kg = abs(plan.fuel_soc_corrected_kg - fine.fuel_soc_corrected_kg)
+            plan = fine
+            refinements.append([points, plan.fuel_soc_corrected_kg])
+            if tolerance_kg <= opts.tolerance_rel * plan.fuel_soc_corrected_kg:
+                break
+        plan.grid_tolerance_kg = tolerance_kg
+        plan.grid.update(soc_points=opts.soc_points, plan_soc_points=points, refined_soc_points=points,
+                         refined_fuel_soc_corrected_kg=plan.fuel_soc_corrected_kg, refinements=refinements)
     plan.solve_s = time.perf_counter() - t0
     return plan
 
