@@ -8,7 +8,11 @@ reaches the service deceleration ``b``; that deceleration is recomputed every st
 (``sim.components.vehicle.step_kinematics``). Between accelerating and braking the train coasts until its speed
 has fallen by the coasting band (at most a quarter of the limit), then accelerates again (a band of
 0 holds the speed: cruising).
-For a speed trace the control asks for the trace's speed at the end of the step.
+For a speed trace the control asks for the trace's speed at the end of the step, never more than the
+locomotive's maximum; a trace speed below ``STAND_MPS`` is a stand: the control brakes the train to exactly
+0 within the step (through the brakes, so that the energy balance books it) and then stands. A measured
+trace's stop logged at 1e-16 km/h, or a braking step ending at a round-off speed such as 1e-19 m/s, would
+otherwise have the motors hold the train on the grade.
 
 Modes: 0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising.
 """
@@ -21,6 +25,9 @@ STANDING, ACCEL, COAST, BRAKE, CRUISE = 0, 1, 2, 3, 4
 TRACE_WAGON_KG = 40000.0  # estimate: mean mass of a hauled wagon, to count vehicles of a traced train
 STALL_S = 600.0  # a train standing this long where the control wants it to move is stalled (10 min: longer
                  # than any start of a heavy train, shorter than a shift's patience)
+
+STAND_MPS = 0.01  # [m/s] below this a trace's speed is a stand (0.036 km/h: below a speedometer's resolution;
+                  # a train creeping at it for a 0.1-s step moves 1 mm)
 
 jit = cached_njit()
 inline = cached_njit(inline="always")  # called once per step with the whole duty: inlined, no call
@@ -70,9 +77,11 @@ def train_control(t, s, v, mode, m, duty, loco, dt):
     Returns (a_des [m/s^2], mode, coasting (traction off), v_limit [m/s]). ``m`` is the current movement.
     """
     if duty.kind == KIND_TRACE:
-        v_next = np.interp(t + dt, duty.trace_t_s, duty.trace_v_mps)
-        if v_next <= 0.0 and v <= 0.0:
-            return 0.0, STANDING, True, 0.0
+        v_next = min(np.interp(t + dt, duty.trace_t_s, duty.trace_v_mps), loco.max_speed_mps)
+        if v_next <= STAND_MPS:
+            if v <= 0.0:
+                return 0.0, STANDING, True, 0.0   # exact standing: no holding force, the brakes hold the train
+            return -(v / dt) * (1.0 + 1e-9), BRAKE, False, 0.0   # stop within this step (at exactly 0 m/s)
         a = (v_next - v) / dt
         return a, (ACCEL if a > 0.0 else (BRAKE if a < 0.0 else CRUISE)), False, v_next
     b = loco.service_decel_mps2

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.cases.duties import KIND_TRACE
 from sim.channels import CHANNEL_BLOCK, CHANNELS, INDEX
+from sim.following import duty_delay_s, stop_delays, trace_following, trace_verdict
 from sim.state import (
     E_AUX,
     E_AUX_UNSERVED,
@@ -86,6 +88,7 @@ class Result:
     steps: int
     wall_s: float
     _series: dict = field(default=None, repr=False)
+    _following: dict = field(default=None, repr=False)
 
     @property
     def series(self) -> dict:
@@ -96,14 +99,47 @@ class Result:
     # ---- questions of the paper -----------------------------------------------------------------
     @property
     def completed(self) -> bool:
-        return int(self.state[S_STATUS]) == FINISHED and self.state[S_DUTY_DONE] != 0.0
+        """Finished, the duty done, and a trace followed (``sim.following``)."""
+        finished = int(self.state[S_STATUS]) == FINISHED and self.state[S_DUTY_DONE] != 0.0
+        return finished and (not self.is_trace or self.following()["followed"])
+
+    @property
+    def is_trace(self) -> bool:
+        return self.duty.arrays.kind == KIND_TRACE
 
     def delays(self):
-        """Per stop: (move index, ideal arrival s, actual arrival s, lost s)."""
-        out = []
-        for m, (ideal, real) in enumerate(zip(self.ideal_arrivals, self.arrivals)):
-            out.append((m, float(ideal), float(real), float(real - ideal) if real >= 0 else math.inf))
-        return out
+        """Per stop: (move index, ideal arrival s, actual arrival s, lateness s, delay this stop added s);
+        ``sim.following.stop_delays``."""
+        late = stop_delays(self.ideal_arrivals, self.arrivals)
+        return [(m, float(ideal), float(real), lt, added) for m, (ideal, real, (lt, added))
+                in enumerate(zip(self.ideal_arrivals, self.arrivals, late, strict=True))]
+
+    def following(self) -> dict:
+        """A trace run against its trace (``sim.following.trace_following``); {} for a distance-based duty."""
+        if not self.is_trace:
+            return {}
+        if self._following is None:
+            a, s = self.duty.arrays, self.series
+            end = float(self.state[S_DUTY_END_T]) if self.state[S_DUTY_DONE] else float(self.state[S_T])
+            self._following = trace_following(a.trace_t_s, a.trace_v_mps, s["t_s"], s["s_m"], s["v_mps"],
+                                              min(end, float(a.trace_t_s[-1])), self.vehicle.loco.max_speed_mps)
+        return self._following
+
+    def time_lost(self, duration_s: float):
+        """(time lost [s], where): the delay at the end of the duty (``sim.following``) and the stop that
+        added most of it, or the trace's largest lag."""
+        if self.is_trace:
+            f = self.following()
+            lost = min(f["lag_end_s"], max(duration_s, 0.0))
+            where = (f"largest lag {f['lag_max_s']:.1f} s at t = {f['lag_max_at_s']:.1f} s, "
+                     f"{f['lag_max_at_m']:.0f} m along the trace" if f["lag_max_s"] > 0.5 * self.dt_s else "nowhere")
+            return lost, where
+        delays = self.delays()
+        lost = duty_delay_s([(d[3], d[4]) for d in delays], duration_s)
+        added = [d for d in delays if math.isfinite(d[4]) and d[4] > 0.5 * self.dt_s]
+        worst = max(added, key=lambda d: d[4]) if added else None
+        where = f"move {worst[0]}: its run added {worst[4]:.1f} s of delay at its stop" if worst else "nowhere"
+        return lost, where
 
     def stall_reason(self) -> str:
         """Where the train stands although the train control wants it to move, and why, from the channels of
@@ -149,14 +185,13 @@ class Result:
     def summary(self) -> dict:
         st, e = self.state, self.energy
         eng = self.vehicle.engine
-        delays = self.delays()
-        lost = [d for d in delays if d[3] > 0.5 * self.dt_s]
-        finite_lost = [d[3] for d in delays if math.isfinite(d[3])]
         duty_end = st[S_DUTY_END_T] if st[S_DUTY_DONE] else st[S_T]
-        worst = max(lost, key=lambda d: d[3]) if lost else None
+        lost_s, lost_where = self.time_lost(float(duty_end))
         status = int(st[S_STATUS])
         why = STATUS_TEXT[status]
-        if status == STALLED:
+        if status == FINISHED and self.is_trace and not self.following()["followed"]:
+            why = trace_verdict(self.following())
+        elif status == STALLED:
             why = self.stall_reason()
         elif status == 4:
             ch = int(st[S_FAULT])
@@ -180,8 +215,8 @@ class Result:
             "fuel_l": fuel_kg / (eng.fuel_density_kgpm3 / 1000.0),
             "duration_s": float(duty_end),
             "after_duty_s": float(st[S_T] - duty_end),
-            "time_lost_s": float(sum(finite_lost)) if st[S_DUTY_DONE] else math.inf,
-            "time_lost_where": (f"move {worst[0]}: {worst[3]:.1f} s late at its stop" if worst else "nowhere"),
+            "time_lost_s": float(lost_s) if st[S_DUTY_DONE] else math.inf,
+            "time_lost_where": lost_where,
             "traction_limited_s": float(st[S_LIMITED_T]),
             "soc_start": soc0,
             "soc_end": soc1,
@@ -207,6 +242,7 @@ class Result:
             "steps": int(self.steps),
             "wall_s": float(self.wall_s),
             "max_speed_kmh": float(np.max(s["v_mps"]) * KMH_PER_MPS) if len(s["v_mps"]) else 0.0,
+            "trace_following": self.following() or None,
         }
 
     def component_efficiency(self) -> dict:
