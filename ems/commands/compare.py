@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ems.commands.arguments import UsageError, check_step, unique_duties
+from ems.outputs import check_out
 
 
 def cmd_compare(args):
@@ -17,6 +18,7 @@ def cmd_compare(args):
     duties = unique_duties(args)
     _check_vehicles(args, strategies)
     check_step(args)
+    check_out(args.out)         # before the comparison: a folder that cannot be written is one line now
     setup = Setup(args.vehicle, args.baseline, dt_s=args.dt, step_s=args.step)
     table = compare(setup, duties, strategies, workers=args.workers)
     write_outputs(table, Path(args.out))

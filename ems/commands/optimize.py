@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from ems.commands.arguments import SolverError, UsageError
+from ems.outputs import atomic_path, check_out, stem
 
 
 def planned(vehicle, duty, **kw):
@@ -37,6 +38,8 @@ def cmd_optimize(args):
 
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
+    if args.out:
+        check_out(args.out)
     opts = NlpOptions(soc_end=args.soc_end, start_cost_kg=args.start_cost, min_on_s=args.min_on,
                       min_off_s=args.min_off,
                       dp=DpOptions(soc_points=args.soc_points, levels=args.levels, grid_tolerance=False))
@@ -59,11 +62,12 @@ def _write_plan(args, vehicle, duty, plan, replay):
     from ems.studies.plots import write_figures
     from sim.simulator import simulate
     out = Path(args.out)
-    stem = f"{vehicle.name}_{duty.name}_{args.method}"
-    write_plan_csv(plan, out / f"{stem}_plan.csv")
+    name = stem(vehicle.name, duty.name, args.method)       # the case files' names, made safe: inside --out
+    with atomic_path(out / f"{name}_plan.csv") as tmp:
+        write_plan_csv(plan, tmp)
     rule = simulate(vehicle, duty, make_controller("battery-preferred", vehicle))
-    plot_plan_vs_rule(plan, replay, rule, out / f"{stem}_vs_battery-preferred.png")
-    write_figures(replay.series, out, f"{stem}_replay")
+    plot_plan_vs_rule(plan, replay, rule, out / f"{name}_vs_battery-preferred.png")
+    write_figures(replay.series, out, f"{name}_replay")
 
 
 def _print_plan(args, vehicle, duty, plan, report):
@@ -94,6 +98,8 @@ def _cmd_dp_or_bound(args):
     vehicle = load_vehicle(args.vehicle)
     duty = load_duty(args.duty)
     _need_battery(vehicle)
+    if args.out:       # dp and bound write nothing, but a wrong --out is still wrong input: said before the work
+        check_out(args.out)
     try:
         demand = reference_demand(vehicle, duty, args.dt)
         report, text = (_bound if args.method == "bound" else _dp)(args, vehicle, duty, demand)

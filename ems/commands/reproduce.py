@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ems.commands.arguments import UsageError
+from ems.outputs import check_out
 
 
 def cmd_reproduce(args):
@@ -11,6 +12,7 @@ def cmd_reproduce(args):
     cases = Path(args.cases)
     if not (cases / "vehicles").is_dir() or not (cases / "duties").is_dir():
         raise UsageError(f"--cases: {cases} has no vehicles/ and duties/ folders")
+    check_out(args.out)         # before the 24 runs: a folder that cannot be written is one line now
     table = reproduce(cases, Path(args.out), dt_s=args.dt, workers=args.workers)
     if args.json:
         print(dumps(table))

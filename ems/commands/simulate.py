@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ems.commands.arguments import SolverError, UsageError, options
 from ems.commands.optimize import planned
+from ems.outputs import atomic_path, check_out, stem
 from sim.cases.errors import CaseError
 
 
@@ -16,6 +17,8 @@ def cmd_simulate(args):
 
     vehicle = load_vehicle(args.vehicle)
     planned_duty, duty = _duties(args)
+    if args.out:
+        check_out(args.out)              # before the run: a folder that cannot be written is one line now
     if args.strategy == "mpc":
         return _mpc_run(args, vehicle, planned_duty, duty)
     if args.perturb and args.strategy == "nlp":
@@ -95,12 +98,13 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
     from ems.optimal.recharge import run_keys
     controller = result.controller
     at_start = run_keys(result) if vehicle.battery.present else None
+    name = stem(vehicle.name, duty.name, controller.name)    # the case files' names, made safe: inside --out
     if args.out:
         out = Path(args.out)
-        stem = f"{vehicle.name}_{duty.name}_{controller.name}"
-        result.to_csv(out / f"{stem}.csv")
+        with atomic_path(out / f"{name}.csv") as tmp:
+            result.to_csv(tmp)
         from ems.studies.plots import write_figures
-        write_figures(result.series, out, stem)
+        write_figures(result.series, out, name)
     if args.json:
         from ems.studies.reproduce import dumps
         summary = result.summary()
@@ -121,7 +125,7 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
                   f"({mpc['qp_retries']} solved again from cold), QP median {mpc['qp_median_ms']:.2f} ms, "
                   f"p99 {mpc['qp_p99_ms']:.2f} ms; fuel at the start SOC {mpc['fuel_soc_corrected_kg']:.2f} kg")
         if args.out:
-            print(f"  wrote {args.out}/{vehicle.name}_{duty.name}_{controller.name}.csv and figures")
+            print(f"  wrote {args.out}/{name}.csv and figures")
     return 0 if result.completed else 1
 
 

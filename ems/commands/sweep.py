@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ems.commands.arguments import UsageError, check_step, unique_duties
+from ems.outputs import check_out
 
 
 def cmd_sweep(args):
@@ -17,6 +18,7 @@ def cmd_sweep(args):
         raise UsageError("--scheduler: only with --executor dask")
     check_step(args)
     duties = unique_duties(args)
+    check_out(args.out)         # before any scenario file: a folder that cannot be written is one line now
     try:
         res = sweep(args.vehicle, duties, args.sets, args.out, strategies=strategies, bound=not args.no_bound,
                     dt_s=args.dt, step_s=args.step, executor=args.executor, scheduler=args.scheduler,

@@ -12,6 +12,7 @@ import csv
 import re
 from pathlib import Path
 
+from ems.outputs import Result, atomic_path, safe_name, write_text
 from ems.studies import compare_figures as figs
 from ems.studies.compare import ON_BASELINE
 from ems.studies.reproduce import dumps
@@ -35,19 +36,25 @@ def results_object(table: dict) -> dict:
 
 
 def write_outputs(table: dict, out) -> list[Path]:
+    """Every file of the report into ``out`` as one result (``ems.outputs.Result``): ``INCOMPLETE`` while
+    they are written, each file atomically, then ``complete.json`` listing them; the files of an earlier
+    report that this one does not write (figures of other duties) are removed."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    result = Result(out, "ems compare").begin()
     figures = write_figures(table, out)
-    (out / "results.json").write_text(dumps(results_object(table), indent=1))
+    write_text(out / "results.json", dumps(results_object(table), indent=1))
     write_csv(table, out / "results.csv")
     md = report_md(table, [p.relative_to(out).as_posix() for p in figures])
-    (out / "report.md").write_text(md)
-    (out / "report.html").write_text(report_html(md, out))
-    return [out / n for n in ("report.md", "report.html", "results.csv", "results.json")] + figures
+    write_text(out / "report.md", md)
+    write_text(out / "report.html", report_html(md, out))
+    written = [out / n for n in ("report.md", "report.html", "results.csv", "results.json")] + figures
+    result.add(*written)
+    result.finish()
+    return written
 
 
 def write_csv(table, path):
-    with Path(path).open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for d in table["duties"]:
@@ -72,18 +79,19 @@ def write_figures(table, out) -> list[Path]:
     for d in table["duties"]:
         name = d["duty"]
         series = table["series"][name]
+        file = safe_name(name)      # a duty's name is the case file's: never a path out of the folder
         if not series:
             continue
         engines = {}
         for s in series:
             eng_vehicle = baseline if s in ON_BASELINE else hybrid
             engines.setdefault(f"{eng_vehicle.name} engine", (eng_vehicle, []))[1].append(s)
-        paths.append(figs.soc_overlay(folder / f"soc_{name}.png", name, series, table["plans"][name]))
-        paths.append(figs.engine_points(folder / f"engine_{name}.png", name, series, engines))
-        paths.append(figs.battery_points(folder / f"battery_{name}.png", name, series, hybrid.battery,
+        paths.append(figs.soc_overlay(folder / f"soc_{file}.png", name, series, table["plans"][name]))
+        paths.append(figs.engine_points(folder / f"engine_{file}.png", name, series, engines))
+        paths.append(figs.battery_points(folder / f"battery_{file}.png", name, series, hybrid.battery,
                                          setup["dt_s"]))
         if d["best_split"]:
-            paths.append(figs.power_split(folder / f"split_{name}.png", name, series, d["best_split"], d["worst_split"]))
+            paths.append(figs.power_split(folder / f"split_{file}.png", name, series, d["best_split"], d["worst_split"]))
     return paths
 
 
@@ -196,7 +204,7 @@ def report_md(table, figures: list[str]) -> str:
     for d in duties:
         lines += ["", f"## {d['duty']}", ""] + duty_table(d) + ["", "Where the fuel goes, rung by rung:", ""]
         lines += ladder_table(d) + [""]
-        lines += [f"![{Path(f).stem}]({f})" for f in figures[3:] if Path(f).stem.endswith("_" + d["duty"])]
+        lines += [f"![{Path(f).stem}]({f})" for f in figures[3:] if Path(f).stem.endswith("_" + safe_name(d["duty"]))]
     return "\n".join(lines) + "\n"
 
 

@@ -151,11 +151,12 @@ def new_figure(n_panels: int, size: tuple[float, float]):
 
 
 def save_figure(fig: Figure, path) -> Path:
-    """Lay out, write (creating the folder) and release ``fig``."""
+    """Lay out, write (creating the folder; atomically, ``ems.outputs.atomic_path``) and release ``fig``."""
+    from ems.outputs import atomic_path
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png")
     fig.clear()
     return path
 

@@ -132,18 +132,24 @@ def _cmp(what, ours, paper, aim, why):
 
 # ---- output ---------------------------------------------------------------------------------------
 def write_outputs(table: dict, results: list[dict], out: Path, setup: str) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
+    """The report's files as one result (``ems.outputs.Result``: marked incomplete while written, each file
+    atomically, ``complete.json`` last)."""
+    from ems.outputs import Result, write_text
+    result = Result(out, "ems reproduce").begin()
     written = [_write_csv(table["runs"], out / "runs.csv")]
-    (out / "results.json").write_text(dumps(table, indent=1))
+    write_text(out / "results.json", dumps(table, indent=1))
     written.append(out / "results.json")
     written += _figures(table, results, out)
-    (out / "report.md").write_text(_report_md(table, setup, [p.name for p in written if p.suffix == ".png"]))
+    write_text(out / "report.md", _report_md(table, setup, [p.name for p in written if p.suffix == ".png"]))
     written.append(out / "report.md")
+    result.add(*written)
+    result.finish()
     return written
 
 
 def _write_csv(runs, path):
-    with path.open("w", newline="") as fh:
+    from ems.outputs import atomic_path
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(runs)
