@@ -6,7 +6,8 @@ plan of its duty) starts as soon as that result is in, while the rest keep the c
 arguments must be picklable: a job names its case files (not objects), so that a worker loads them
 itself. Workers are started with ``spawn`` (a fresh interpreter that loads the compiled kernels from
 numba's disk cache), which is safe with numba's threading layer; with one worker everything runs in this
-process, in submission order.
+process, in submission order. A worker dies with the process that started it (``die_with_parent``), so a
+killed command leaves no workers behind.
 
 ``run_jobs`` is the simple case: one simulation per ``Job``, returning the run's summary and, when asked,
 its logged series.
@@ -47,6 +48,41 @@ def run_job(job: Job) -> dict:
     return {"job": job, "summary": result.summary(), "series": dict(result.series) if job.keep_series else None}
 
 
+PR_SET_PDEATHSIG = 1      # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """A pool worker's initializer: the worker ends when the process that started it does, even by SIGKILL
+    (no ``finally`` of the parent runs then, and a worker in the middle of a task would otherwise finish it
+    and idle on, holding its memory).
+
+    On Linux the kernel is asked to send the worker SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``
+    through ctypes): nothing polls, and it acts while the worker is in compiled code that holds the GIL,
+    where a watching thread could not run. The parent may have died before the call: then the worker
+    ends at once (its parent PID is no longer ``parent_pid``). Elsewhere a daemon thread checks the parent
+    PID every second. A worker holds no output of its own (results go back to the parent, which alone
+    writes), so a kill loses nothing but the task under way."""
+    import signal
+    import threading
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+                if os.getppid() != parent_pid:
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        import time
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
 def workers_for(n_jobs: int) -> int:
     return max(1, min(n_jobs, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()))
 
@@ -79,7 +115,8 @@ def run_calls(calls: Calls, *, workers: int | None = None, desc: str = "runs", p
                 key, (fn, arg) = pending.popleft()
                 done(key, fn(arg))
             return out
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             running = {}
             while pending or running:
                 while pending and len(running) < workers:
