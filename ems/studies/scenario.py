@@ -25,6 +25,11 @@ What may be swept (``parse_set``):
   engine's rated power (same voltage, speed, power factor, efficiency, so its nominal losses scale with
   the power), unless ``--set`` gives it. The generator's mass and inertia stay as they are.
 
+The grid, the product of the axes, has at most ``MAX_SCENARIOS`` scenarios (``check_grid_size``: checked
+before any file is written). Engine files (``--set engine=``) are read and checked by the engine schema
+(``read_engine_case``): a vehicle file given there is one line naming it. ``vehicle_files`` and
+``contents_hash`` give what a sweep's resume key holds of the files a scenario reads.
+
 Derived changes (``make_scenario``): the locomotive's mass follows its components. The battery weighs
 ``cells x cell_mass_kg x pack_mass_factor`` (fields of the vehicle's ``[battery]``) and the engine its
 ``mass_kg`` (engine file, paper Table I: dry + fill); the scenario's ``locomotive.mass_t`` is the base
@@ -40,15 +45,16 @@ import difflib
 import glob
 import hashlib
 import math
-import tomllib
 from pathlib import Path
 
 import tomli_w
 
 from sim.cases.engines import ENGINE as ENGINE_SCHEMA
+from sim.cases.errors import CaseError
 from sim.cases.schema import Int, Num, Table
 from sim.cases.vehicles import VEHICLE, three_phase_power_W
 
+MAX_SCENARIOS = 10000        # a grid's product of axes (scenario files written, tasks run): checked first
 MASS_LIMIT_T = 74.0          # paper: the 744's nominal weight, 74 t (four axles: 18.5 t axle load)
 CAPACITY = "battery.capacity_kWh"
 ENGINE = "engine"
@@ -108,6 +114,17 @@ def _values(path, spec, integer):
     return list(dict.fromkeys(values))
 
 
+def read_engine_case(path) -> dict:
+    """An engine case file read and checked by the project's schema (``sim.cases.engines.ENGINE``): a file
+    that is not one (a vehicle file given to ``--set engine=``, not TOML, not UTF-8) is a SweepError naming
+    the file and the field."""
+    from sim.cases.schema import read_toml
+    try:
+        return ENGINE_SCHEMA.read(Path(path), "", read_toml(path))
+    except CaseError as exc:
+        raise SweepError(f"--set engine: {exc.path} is not an engine case file ({exc.field}: {exc.message})") from None
+
+
 def _engine_files(spec):
     files = []
     for item in (s.strip() for s in spec.split(",")):
@@ -124,7 +141,10 @@ def _engine_files(spec):
             files.append(item)
     if not files:
         raise SweepError(f"--set engine={spec}: give engine case files (a comma list or a glob)")
-    return list(dict.fromkeys(str(Path(f).resolve()) for f in files))
+    files = list(dict.fromkeys(str(Path(f).resolve()) for f in files))
+    for f in files:
+        read_engine_case(f)
+    return files
 
 
 def parse_set(text: str) -> tuple[str, list]:
@@ -155,7 +175,19 @@ def parse_sets(texts) -> list[tuple[str, list]]:
         raise SweepError(f"--set {dup[0]!r} given twice")
     if CAPACITY in paths and "battery.strings_in_parallel" in paths:
         raise SweepError("--set: battery.capacity_kWh and battery.strings_in_parallel both set the strings; give one")
+    check_grid_size(axes)
     return axes
+
+
+def check_grid_size(axes, limit: int = MAX_SCENARIOS):
+    """The grid's size (the product of the axes' lengths) against ``limit``, before any scenario file is
+    written; a SweepError with the axes' sizes and the limit."""
+    n = math.prod(len(v) for _, v in axes)
+    if n > limit:
+        sizes = " x ".join(f"{len(v)} ({p})" for p, v in axes)
+        raise SweepError(f"--set: the grid has {n} scenarios ({sizes}); at most {limit}: "
+                         f"split the sweep or use coarser steps")
+    return n
 
 
 # ---- one scenario -----------------------------------------------------------------------------------
@@ -169,8 +201,8 @@ def _battery_mass_kg(b):
 
 
 def _engine_info(path):
-    data = tomllib.loads(Path(path).read_text())
-    return data.get("name", Path(path).stem), data.get("rated_power_kW"), data.get("mass_kg")
+    data = read_engine_case(path)
+    return data["name"], data["rated_power_kW"], data["mass_kg"]
 
 
 def _set(data, path, value):
@@ -194,8 +226,10 @@ def engine_scenario(engine_file, assignments: dict) -> dict | None:
     changes = {p[len(ENGINE_FILE):]: v for p, v in assignments.items() if p.startswith(ENGINE_FILE)}
     if not changes:
         return None
+    from sim.cases.schema import read_toml
     engine_file = Path(engine_file)
-    data = tomllib.loads(engine_file.read_text())
+    read_engine_case(engine_file)
+    data = read_toml(engine_file)                 # as written (the checked table has every default filled in)
     data["fuel_map"]["file"] = str((engine_file.parent / data["fuel_map"]["file"]).resolve())
     for path, value in changes.items():
         _set(data, path, value)
@@ -265,6 +299,27 @@ def label(assignments: dict) -> str:
 
 def scenario_id(text: str) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def vehicle_files(vehicle_file) -> list[Path]:
+    """Every file a run of the vehicle case reads: the vehicle file, its engine file and the engine's fuel
+    map (resolved as the loaders resolve them, ``sim.cases.schema.referenced_file``)."""
+    from sim.cases.schema import read_toml, referenced_file
+    vehicle_file = Path(vehicle_file).resolve()
+    engine = referenced_file(vehicle_file, "engine.file", read_toml(vehicle_file)["engine"]["file"])
+    fuel_map = referenced_file(engine, "fuel_map.file", read_toml(engine)["fuel_map"]["file"])
+    return [vehicle_file, engine, fuel_map]
+
+
+def contents_hash(files) -> str:
+    """SHA-256 (16 hex digits) of the files' contents in order, each length-prefixed (so no two lists of
+    contents give the same stream): what a resumed task's inputs are known by."""
+    h = hashlib.sha256()
+    for f in files:
+        data = Path(f).read_bytes()
+        h.update(len(data).to_bytes(8, "little"))
+        h.update(data)
+    return h.hexdigest()[:16]
 
 
 def write_toml(data: dict) -> str:
