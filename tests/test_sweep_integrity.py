@@ -18,7 +18,14 @@ from conftest import CASES, ROOT
 from test_outputs import tiny_duty
 
 from ems.outputs import COMPLETE, INCOMPLETE, LOCK, FolderLock, OutputError, state
-from ems.studies.sweep import JOURNAL, KEY, TABLE, read_journal, run_scenario_task, sweep
+from ems.studies.sweep import (
+    JOURNAL,
+    KEY,
+    TABLE,
+    read_journal,
+    run_scenario_task,
+    sweep,
+)
 
 VEHICLE = str(CASES / "vehicles" / "hybrid744.toml")
 RULES = ("diesel-preferred", "battery-preferred")

@@ -49,7 +49,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ems.outputs import COMPLETE, INCOMPLETE, FolderLock, Result, make_folder, read_manifest, write_text
+from ems.outputs import (
+    COMPLETE,
+    INCOMPLETE,
+    FolderLock,
+    Result,
+    make_folder,
+    read_manifest,
+    write_text,
+)
 from ems.studies.compare import RULES, STRATEGIES, Setup, Task, gap_pct, run_task
 from ems.studies.scenario import (
     ENGINE,
