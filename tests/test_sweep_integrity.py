@@ -216,3 +216,16 @@ def test_a_killed_sweep_is_marked_incomplete_leaves_no_workers_and_resumes_to_th
     keys = [tuple(r[k] for k in KEY) for r in read_journal(out / JOURNAL)]
     assert len(keys) == len(set(keys)) == 24
     assert state(out) == "complete"
+
+
+def test_a_sweep_refused_for_bad_input_leaves_the_previous_result_as_it_was(tmp_path):
+    """A scenario the loader refuses is found before the folder is marked: the finished sweep's summaries and
+    marker stay (only a sweep that starts running replaces them)."""
+    from sim.cases.errors import CaseError
+    duty = tiny_duty(tmp_path / "cases")
+    out = tmp_path / "sweep"
+    sweep(VEHICLE, [str(duty)], SETS, out, **{**FAST, "figures": True})
+    assert state(out) == "complete" and (out / TABLE).exists()
+    with pytest.raises(CaseError, match="battery.cell_min_V"):
+        sweep(VEHICLE, [str(duty)], ["battery.cell_min_V=3.0"], out, **FAST)
+    assert state(out) == "complete" and (out / TABLE).exists() and not (out / LOCK).exists()

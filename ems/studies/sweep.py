@@ -373,6 +373,30 @@ def stale_outputs(out: Path) -> list[str]:
     return sorted({TABLE, *FIGURES, *listed} - {JOURNAL, COMPLETE, INCOMPLETE})
 
 
+def _damaged_note(path: Path, damaged: list[int]) -> str:
+    lines = sorted(damaged)
+    shown = ", ".join(map(str, lines[:10])) + (" ..." if len(lines) > 10 else "")
+    return (f"{path}: {len(lines)} rows not intact (a checksum that does not match, bytes that are not UTF-8 or "
+            f"not CSV; line {shown}): their tasks run again")
+
+
+def plan_tasks(scenarios, duties, strategies, dt_s, step_s, done: set, task_fn):
+    """The sweep's tasks: ``keys`` (scenario id, duty, strategy) -> journal key (``task_key``, with the hash
+    of the duty file's contents), ``meta`` journal key -> scenario, and ``calls`` journal key -> (task_fn,
+    Task) of the tasks not ``done`` (in the journal), the bound first of each scenario and duty."""
+    duty_sha = {d: contents_hash([d]) for d in duties}
+    keys, meta, calls = {}, {}, {}
+    for sc in scenarios:
+        setup = Setup(vehicle=sc.file, baseline=sc.file, dt_s=dt_s, step_s=step_s, own_bounds=False)
+        for duty in duties:
+            for s in sorted(strategies, key=lambda s: s != "bound"):     # the long ones first
+                key = keys[(sc.id, duty, s)] = task_key(sc, duty, duty_sha[duty], s, dt_s, step_s)
+                meta[key] = sc
+                if key not in done:
+                    calls[key] = (task_fn, Task(setup, str(Path(duty).resolve()), s))
+    return keys, meta, calls
+
+
 def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=DEFAULT_STRATEGIES,
           bound: bool = True, dt_s: float = 0.1, step_s: float = 1.0, executor: str = "local",
           scheduler: str | None = None, workers: int | None = None, progress: bool = True,
@@ -382,9 +406,9 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
     In this order: the strategies, the executor and the ``--set`` axes are checked (the grid's size
     included: ``scenario.check_grid_size``) before anything is written; ``out`` is locked (``sweep.lock``,
     ``ems.outputs.FolderLock``: a second sweep on it is refused, a dead one's lock taken over with a
-    ``note``); the folder is marked ``INCOMPLETE`` and the previous sweep's summaries are removed
-    (``stale_outputs``); the scenario files are written and checked; the journal is opened (rows that are
-    not intact are dropped with a ``note``: they run again); the tasks not in it run; the table and the
+    ``note``); the scenario files are written and checked; the journal is opened (rows that are not intact
+    are dropped with a ``note``: they run again); the folder is marked ``INCOMPLETE`` and the previous
+    sweep's summaries are removed (``stale_outputs``); the tasks not in the journal run; the table and the
     figures are written and ``complete.json`` lists them; the lock is released."""
     t0 = time.perf_counter()
     out = Path(out)
@@ -397,37 +421,19 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
     axes = parse_sets(sets)
     duties = [str(d) for d in dict.fromkeys(duties)]
     with FolderLock(make_folder(out), "ems sweep", note=note):
-        marker = Result(out, "ems sweep").begin(remove=stale_outputs(out))
-        axes, scenarios = build_scenarios(vehicle, axes, out)
-        cols = columns(axes)
-        journal = Journal(out / JOURNAL, cols)
-        if journal.damaged:
-            damaged = sorted(journal.damaged)
-            lines = ", ".join(map(str, damaged[:10])) + (" ..." if len(damaged) > 10 else "")
-            note(f"{out / JOURNAL}: {len(journal.damaged)} rows not intact (a checksum that does not match, "
-                 f"bytes that are not UTF-8 or not CSV; line {lines}): their tasks run again")
-        done = journal.done()
-        duty_sha = {d: contents_hash([d]) for d in duties}
-        keys = {(sc.id, duty, s): task_key(sc, duty, duty_sha[duty], s, dt_s, step_s)
-                for sc in scenarios for duty in duties for s in strategies}
-        meta = {}
-        calls = {}
-        for sc in scenarios:
-            setup = Setup(vehicle=sc.file, baseline=sc.file, dt_s=dt_s, step_s=step_s, own_bounds=False)
-            for duty in duties:
-                for s in sorted(strategies, key=lambda s: s != "bound"):     # the long ones first
-                    key = keys[(sc.id, duty, s)]
-                    meta[key] = sc
-                    if key not in done:
-                        calls[key] = (task_fn, Task(setup, str(Path(duty).resolve()), s))
-        resumed = len(meta) - len(calls)
-
-        def record(key, row):
-            sc = meta[key]
-            params = {p: (Path(v).stem if p == ENGINE else v) for p, v in sc.assignments.items()}
-            journal.append({**dict(zip(KEY, key)), **params, **sc.info, **{c: row.get(c) for c in RESULT}})
-
+        axes, scenarios = build_scenarios(vehicle, axes, out)   # a scenario the loader refuses: nothing lost yet
+        journal = Journal(out / JOURNAL, columns(axes))
         try:
+            marker = Result(out, "ems sweep").begin(remove=stale_outputs(out))
+            if journal.damaged:
+                note(_damaged_note(out / JOURNAL, journal.damaged))
+            keys, meta, calls = plan_tasks(scenarios, duties, strategies, dt_s, step_s, journal.done(), task_fn)
+
+            def record(key, row):
+                sc = meta[key]
+                params = {p: (Path(v).stem if p == ENGINE else v) for p, v in sc.assignments.items()}
+                journal.append({**dict(zip(KEY, key)), **params, **sc.info, **{c: row.get(c) for c in RESULT}})
+
             if calls:
                 if executor == "dask":
                     _run_dask(calls, record, workers, progress, scheduler)
@@ -435,6 +441,7 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
                     _run_local(calls, record, workers, progress)
         finally:
             journal.close()
+        resumed = len(meta) - len(calls)
         rows = table(journal.rows, scenarios, duties, strategies, keys)
         written = [out / JOURNAL]
         if write_table(rows, out / TABLE) is not None:
