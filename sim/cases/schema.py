@@ -23,9 +23,12 @@ from __future__ import annotations
 
 import csv
 import difflib
+import errno
 import io
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -139,18 +142,46 @@ class Int:
         return v
 
 
+# Text limits. A name goes into messages, reports and file names: one line of printable characters, at most
+# NAME_LENGTH of them (longer names are descriptions; 100 keeps a file name made of three of them under the
+# 255 bytes a file system allows). A file reference is a path: no control character (a NUL byte cannot be
+# passed to the OS at all) and at most PATH_LENGTH characters (Linux's PATH_MAX is 4096). Free text
+# (descriptions, sources, notes) may hold any character (it is only quoted), up to TEXT_LENGTH of them.
+NAME_LENGTH = 100
+PATH_LENGTH = 1024
+TEXT_LENGTH = 20000
+NAME, PATH, FREE = "name", "path", "free"
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def text_problem(kind, v):
+    """What is wrong with the string ``v`` as a text of ``kind`` (NAME, PATH or FREE), or None."""
+    limit = {NAME: NAME_LENGTH, PATH: PATH_LENGTH, FREE: TEXT_LENGTH}[kind]
+    if len(v) > limit:
+        return f"must be at most {limit} characters, got {len(v)}"
+    bad = _CONTROL.search(v) if kind != FREE else None
+    if bad:
+        return f"must not hold the control character {bad.group()!r} (at {bad.start()})"
+    return None
+
+
 @dataclass(frozen=True)
 class Text:
-    """A string (``nonempty``: with at least one non-blank character)."""
+    """A string (``nonempty``: with at least one non-blank character) of a ``kind`` (``text_problem``): a
+    name, a path or free text."""
     key: str
     default: object = REQUIRED
     nonempty: bool = False
+    kind: str = FREE
 
     def read(self, path, where, v):
         if not isinstance(v, str):
             raise CaseError(path, where, f"must be a string, got {show(v)}")
         if self.nonempty and not v.strip():
             raise CaseError(path, where, f"must be a non-empty string, got {show(v)}")
+        problem = text_problem(self.kind, v)
+        if problem:
+            raise CaseError(path, where, f"{problem}: {show(v, 40)}")
         return v
 
 
@@ -175,6 +206,7 @@ class Numbers:
     range: str = ANY
     length: int | None = None      # exact length, else at least ``min_length``
     min_length: int = 2
+    max_length: int = 10000        # a table axis or coefficients: a slip beyond this
     increasing: bool = False       # strictly
     nondecreasing: bool = False
     default: object = REQUIRED
@@ -183,6 +215,8 @@ class Numbers:
         n = f"{self.length}" if self.length else f"at least {self.min_length}"
         if not isinstance(v, list) or (len(v) != self.length if self.length else len(v) < self.min_length):
             raise CaseError(path, where, f"must be a list of {n} numbers, got {show(v)}")
+        if len(v) > self.max_length:
+            raise CaseError(path, where, f"must have at most {self.max_length} numbers, got {len(v)}")
         rng = Interval(self.range)
         for i, x in enumerate(v):
             if not _is_finite_number(x):
@@ -207,10 +241,15 @@ class Profile:
     range: str = ANY
     why: str = ""
     default: object = REQUIRED
+    x_range: str = ANY             # the positions' range [m]
+    max_length: int = 100000       # breakpoints (a profile every metre of 100 km of track)
 
     def read(self, path, where, v):
         if not isinstance(v, list) or not v:
             raise CaseError(path, where, f"must be a non-empty list of [x_m, {self.unit}] pairs, got {show(v)}")
+        if len(v) > self.max_length:
+            raise CaseError(path, where, f"must have at most {self.max_length} pairs, got {len(v)}")
+        x_rng = Interval(self.x_range)
         xs, vs = [], []
         rng = Interval(self.range)
         for i, pair in enumerate(v):
@@ -219,6 +258,8 @@ class Profile:
             x, y = pair
             if not _is_finite_number(x):
                 raise CaseError(path, f"{where}[{i}][0]", f"must be a finite number [m], got {show(x)}")
+            if x not in x_rng:
+                raise CaseError(path, f"{where}[{i}][0]", f"must be {x_rng.describe('m')}, got {show(x)}")
             if xs and not x > xs[-1]:
                 raise CaseError(path, f"{where}[{i}][0]",
                                 f"positions must increase, got {show(x)} after {show(xs[-1])}")
@@ -275,11 +316,14 @@ class Tables:
     table: Table
     min_length: int = 1
     default: object = REQUIRED
+    max_length: int = 10000        # a slip beyond this (a shift has tens to a few hundred moves)
 
     def read(self, path, where, v):
         if not isinstance(v, list) or len(v) < self.min_length:
             raise CaseError(path, where, f"must be an array of at least {self.min_length} tables [[{self.key}]], "
                                          f"got {show(v)}")
+        if len(v) > self.max_length:
+            raise CaseError(path, where, f"must have at most {self.max_length} tables [[{self.key}]], got {len(v)}")
         return [self.table.read(path, f"{where}[{i}]", t) for i, t in enumerate(v)]
 
 
@@ -319,13 +363,49 @@ def at_least(path, field, value, other_field, other_value, why=""):
 
 # ---- reading files --------------------------------------------------------------------------------
 
+# A case file is read whole: MAX_FILE_BYTES bounds it before it is read (64 MB: a speed trace of a whole
+# day at 10 Hz is about 30 MB; a vehicle, engine, map or duty file is a few kB).
+MAX_FILE_BYTES = 64 * 2**20
+NAME_MAX_BYTES = 255   # one component of a path (every common file system)
+
+
+def file_problem(path) -> str | None:
+    """Why ``path`` cannot be read as a case file (missing, a folder, a loop, too long, a NUL byte, not a
+    regular file, too large), or None. Never raises."""
+    text = str(path)
+    if "\x00" in text:
+        return "the path holds a NUL byte"
+    if len(text) > PATH_LENGTH:
+        return f"the path is {len(text)} characters long, more than {PATH_LENGTH}"
+    long = next((part for part in Path(text).parts if len(part.encode("utf-8", "surrogateescape")) > NAME_MAX_BYTES),
+                None)
+    if long is not None:
+        return f"a part of the path is longer than {NAME_MAX_BYTES} bytes: {show(long, 40)}"
+    try:
+        st = os.stat(text)
+    except OSError as exc:
+        return {errno.ENOENT: "does not exist", errno.ELOOP: "is a loop of symbolic links",
+                errno.ENAMETOOLONG: "the path is too long for the file system",
+                errno.EACCES: "cannot be read (permission denied)",
+                errno.ENOTDIR: "does not exist (a part of its path is not a folder)"}.get(
+            exc.errno, f"cannot be read ({exc.strerror or exc})")
+    except ValueError as exc:  # a path the OS cannot take
+        return f"is not a usable path ({exc})"
+    if stat.S_ISDIR(st.st_mode):
+        return "is not a file (a folder)"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a device, socket or pipe)"
+    if st.st_size > MAX_FILE_BYTES:
+        return f"is {st.st_size / 2**20:.0f} MB, more than the {MAX_FILE_BYTES // 2**20} MB a case file may have"
+    return None
+
+
 def read_text(path) -> str:
     """A case file's text (UTF-8; a byte-order mark is dropped). Every failure is a CaseError."""
     path = Path(path)
-    if not path.exists():
-        raise CaseError(path, "file", "does not exist")
-    if not path.is_file():
-        raise CaseError(path, "file", "is not a file")
+    problem = file_problem(path)
+    if problem:
+        raise CaseError(path, "file", problem)
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -346,6 +426,9 @@ def read_toml(path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(path, "file", f"is not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise CaseError(path, "file", "is nested too deeply to be a case file (arrays or tables inside each "
+                                      "other hundreds of levels deep)") from None
 
 
 def csv_rows(path, text, first_line=1):
@@ -364,8 +447,18 @@ def csv_rows(path, text, first_line=1):
 
 
 def referenced_file(path, where, name) -> Path:
-    """A file named in ``path`` (relative to its folder); a missing one is an error of the naming field."""
-    target = (Path(path).parent / name).resolve()
-    if not target.is_file():
+    """A file named in ``path`` (relative to its folder); a file that cannot be read (``file_problem``) is an
+    error of the naming field."""
+    problem = text_problem(PATH, name)
+    if problem:
+        raise CaseError(path, where, f"{problem}: {show(name, 40)}")
+    try:
+        target = (Path(path).parent / name).resolve()
+    except (OSError, RuntimeError):  # RuntimeError: a loop of symbolic links (Python < 3.13)
+        raise CaseError(path, where, f"{show(name, 40)} is a loop of symbolic links") from None
+    problem = file_problem(target)
+    if problem == "does not exist":
         raise CaseError(path, where, f"{show(name)} does not exist (looked for {target})")
+    if problem:
+        raise CaseError(path, where, f"{show(name, 40)}: {problem}")
     return target
