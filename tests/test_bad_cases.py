@@ -286,7 +286,7 @@ def _schema_at(schema, where):
 
 @FAST
 @given(i=st.integers(0, len(DUTY5["move"]) - 1),
-       dwell=st.floats(0, 1e6),                           # any dwell >= 0 s (1e6 s: 11 days, far beyond a shift)
+       dwell=st.floats(0, 86400),                         # any dwell in the schema's range (up to a day)
        note=st.text(max_size=40),                         # any text, control characters included
        cap=st.one_of(st.none(), st.floats(0.5, 200)),     # no cap, or any cap > 0 km/h
        wagon_type=st.sampled_from(["P4", "T4", "T2", "U4", "U2"]),

@@ -41,8 +41,7 @@ import numpy as np
 from sim.cases.errors import CaseError
 from sim.cases.schema import (
     ABSENT,
-    NONNEGATIVE,
-    POSITIVE,
+    NAME,
     Choice,
     Int,
     Interval,
@@ -58,6 +57,7 @@ from sim.cases.schema import (
     show,
 )
 from sim.cases.shift import repeated
+from sim.limits import MAX_DUTY_S, MAX_TRACE_ROWS, hours
 from sim.units import KMH_PER_MPS
 
 KIND_DISTANCE = 0
@@ -72,36 +72,45 @@ GRADE_RANGE = "[-100, 100]"
 GRADE_WHY = "steeper than any adhesion railway; a larger number is a unit slip"
 
 
+# Ranges of the duty file's magnitudes (each beyond any shunting duty, so that a unit slip or a number that
+# would make the run endless or huge is refused here by name):
+POSITION_M = "[-1000000, 1000000]"   # m: track positions as kilometre posts of a line up to 1000 km long
+DWELL_S = "[0, 86400]"               # s: a stop of up to a day (a longer one is a slip: ms, or a day in min)
+SPEED_KMH = "[0, 250]"               # km/h: above any diesel locomotive's top speed
+HAULED_T = "[0, 50000]"              # t: the heaviest freight trains weigh 30 000-40 000 t
+MAX_MOVES = 10000                    # movements of a duty (a shift has tens to a few hundred)
+
+
 def _train_fields(type_default):
-    return [Num("hauled_t", "t", NONNEGATIVE, default=0.0), Int("wagons", "[0, 10000]", default=0),
+    return [Num("hauled_t", "t", HAULED_T, default=0.0), Int("wagons", "[0, 10000]", default=0),
             Choice("wagon_type", WAGON_TYPES, default=type_default)]
 
 
 DUTY = Table("", [
-    Text("name", nonempty=True),
-    Text("title", default=ABSENT),
+    Text("name", nonempty=True, kind=NAME),
+    Text("title", default=ABSENT, kind=NAME),
     Text("description", default=""),
     Text("source", default=""),
     Table("track", [
-        Profile("grade", "per mille", GRADE_RANGE, why=GRADE_WHY),
-        Profile("speed_limit", "km/h", NONNEGATIVE, why="0 is a closed stretch of track"),
+        Profile("grade", "per mille", GRADE_RANGE, why=GRADE_WHY, x_range=POSITION_M),
+        Profile("speed_limit", "km/h", SPEED_KMH, why="0 is a closed stretch of track", x_range=POSITION_M),
     ]),
     Table("start", [
-        Num("position_m", "m", default=0.0),
-        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        Num("position_m", "m", POSITION_M, default=0.0),
+        Num("dwell_s", "s", DWELL_S, default=0.0),
         *_train_fields(ABSENT),
     ]),
     Tables("move", Table("move", [
-        Num("to_m", "m"),
-        Num("max_speed_kmh", "km/h", POSITIVE, default=ABSENT),
+        Num("to_m", "m", POSITION_M),
+        Num("max_speed_kmh", "km/h", "(0, 250]", default=ABSENT),
         *_train_fields(TRACE_DEFAULT_WAGON_TYPE),
-        Num("dwell_s", "s", NONNEGATIVE, default=0.0),
+        Num("dwell_s", "s", DWELL_S, default=0.0),
         Text("note", default=""),
-    ])),
+    ]), max_length=MAX_MOVES),
 ])
 
-TRACE_COLUMNS = {"time_s": ("s", "[0, inf)"), "speed_kmh": ("km/h", NONNEGATIVE),  # column: (unit, range)
-                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", NONNEGATIVE)}
+TRACE_COLUMNS = {"time_s": ("s", f"[0, {MAX_DUTY_S:g}]"), "speed_kmh": ("km/h", SPEED_KMH),  # column: (unit, range)
+                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", HAULED_T)}
 TRACE_REQUIRED = ("time_s", "speed_kmh")
 
 
@@ -163,6 +172,46 @@ def _check_train(path, where, row):
                                                    f"{lo:g}-{hi:g} t (a mass in kg or a wrong count?), got {show(hauled)}")
 
 
+def shortest_duration_s(arrays: DutyArrays) -> tuple[float, int]:
+    """A lower bound of a distance duty's duration [s]: its dwells plus each movement at its fastest allowed
+    speed (the movement's cap, or the highest track limit on it) all the way; and the movement that adds the
+    most (-1: the dwells). The train control can only be slower."""
+    a = arrays
+    total, worst, worst_m = a.start_dwell_s, a.start_dwell_s, -1
+    s0 = 0.0
+    for m in range(len(a.move_s_end_m)):
+        limits = a.lim_v_mps[a.lim_offset[m]:a.lim_offset[m + 1]]
+        top = min(a.move_cap_mps[m], float(limits.max()) if len(limits) else math.inf)
+        top = top if top > 0.0 else math.inf      # a closed stretch: the simulator reports the stall
+        t_m = (a.move_s_end_m[m] - s0) / top + a.move_dwell_s[m]
+        total += t_m
+        if t_m > worst:
+            worst, worst_m = t_m, m
+        s0 = a.move_s_end_m[m]
+    return float(total), worst_m
+
+
+def check_duration(path, arrays: DutyArrays, rounds: int = 1) -> None:
+    """A distance duty (of ``rounds`` rounds, ``--repeat``) must be possible within ``MAX_DUTY_S``
+    (``sim.limits``): a CaseError naming the movement that takes longest otherwise (a ValueError for a
+    repeated duty: the repetition is too long, not the file)."""
+    total, m = shortest_duration_s(arrays)
+    if total <= MAX_DUTY_S:
+        return
+    rounds_text = f" ({rounds} rounds)" if rounds > 1 else ""
+    if m < 0:
+        where, what = "start.dwell_s", "its dwells"
+    elif arrays.move_cap_mps[m] < math.inf and math.isfinite(arrays.move_cap_mps[m]):
+        where, what = f"move[{m}]", f"move[{m}] (at its max_speed_kmh {arrays.move_cap_mps[m] * KMH_PER_MPS:g} km/h)"
+    else:
+        where, what = f"move[{m}]", f"move[{m}] (at the track's speed limits)"
+    message = (f"the duty{rounds_text} takes at least {hours(total)}, the longest part {what}; a run may last at "
+               f"most {hours(MAX_DUTY_S)} (sim.limits.MAX_DUTY_S)")
+    if rounds > 1:  # the repetition is at fault, not the file
+        raise ValueError(f"{path}: {message}")
+    raise CaseError(path, where, message)
+
+
 def _segments_along_path(xs, vs, x0, x1, s0):
     """Piecewise-constant profile (xs, vs) restricted to the movement x0 -> x1 starting at path s0.
     Returns segment starts in path coordinates and values (grade sign not yet applied)."""
@@ -192,7 +241,11 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
         if repeat != 1:
             raise ValueError(f"{path}: a speed trace is followed as measured; it cannot be repeated")
         return _load_trace(path)
-    d = repeated(DUTY.read(path, "", read_toml(path)), repeat)
+    d = DUTY.read(path, "", read_toml(path))
+    if isinstance(repeat, int) and repeat > 1 and repeat * (len(d["move"]) + 1) > MAX_MOVES:
+        raise ValueError(f"{path}: {repeat} rounds of {len(d['move'])} movements (and the returns) are more than "
+                         f"the {MAX_MOVES} movements a duty may have")
+    d = repeated(d, repeat)
     gx, gv = d["track"]["grade"]
     lx, lv = d["track"]["speed_limit"]
     lv = lv / KMH_PER_MPS
@@ -248,6 +301,7 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
         grd_offset=np.asarray(grd_off, dtype=np.int64), grd_s_m=f(grd_s), grd_permille=f(grd_v),
         trace_t_s=empty, trace_v_mps=empty, trace_grade_permille=empty, trace_wagon_kg=empty,
         trace_wagon_type=0)
+    check_duration(path, arrays, repeat)
     name = d["name"]
     return Duty(name=name, title=d["title"] if d["title"] is not None else name, path=path, arrays=arrays)
 
@@ -270,6 +324,9 @@ def _load_trace(path: Path) -> Duty:
     for lineno, row in records:
         if not row or not "".join(row).strip():
             continue
+        if len(rows) >= MAX_TRACE_ROWS:
+            raise CaseError(path, f"line {lineno}", f"the trace has more than {MAX_TRACE_ROWS} samples "
+                                                    f"(sim.limits.MAX_TRACE_ROWS: 48 h at 10 Hz)")
         if len(row) != len(header):
             raise CaseError(path, f"line {lineno}", f"has {len(row)} values, the header has {len(header)}")
         vals = []

@@ -33,8 +33,8 @@ from sim.cases.params import EngineParams, GeneratorParams
 from sim.cases.schema import (
     ABSENT,
     DEFAULTS,
-    NONNEGATIVE,
-    POSITIVE,
+    NAME,
+    PATH,
     Int,
     Num,
     Table,
@@ -65,32 +65,37 @@ class _FrictionOnly(NamedTuple):
     peak_pressure_Pa: float
 
 
+# Ranges (see sim.cases.vehicles): reciprocating diesel and gas engines of rail vehicles, from a 50 kW
+# auxiliary set to a 6 MW medium-speed engine. A speed below 100 rpm or above 10 000 rpm, a bore or stroke
+# in m instead of mm, a fuel rate in l/s or a friction in Pa instead of bar are refused here.
+ENGINE_RPM = "[100, 10000]"    # rpm: medium-speed engines idle at 300-400 rpm, high-speed ones rate at 1500-2300
+ENGINE_MM = "[30, 1000]"       # mm: bore and stroke of engines from a small diesel to a two-stroke marine one
 ENGINE = Table("", [
-    Text("name", nonempty=True),
+    Text("name", nonempty=True, kind=NAME),
     Text("source", default=""),
-    Num("rated_power_kW", "kW", POSITIVE),
-    Num("rated_speed_rpm", "rpm", POSITIVE),
-    Num("idle_speed_rpm", "rpm", POSITIVE),
-    Num("max_speed_rpm", "rpm", POSITIVE),
-    Num("bore_mm", "mm", POSITIVE),
-    Num("stroke_mm", "mm", POSITIVE),
-    Int("cylinders"),
-    Num("boost_factor", "", "[1, inf)", why="peak pressure over the naturally aspirated one: 1 without a turbocharger"),
-    Num("inertia_kgm2", "kg m2", POSITIVE),
-    Num("idle_fuel_lph", "l/h", POSITIVE),
-    Num("mass_kg", "kg", POSITIVE, default=ABSENT),  # optional: dry + fill; ems.studies.sweep derives the loco's mass
+    Num("rated_power_kW", "kW", "[10, 10000]"),
+    Num("rated_speed_rpm", "rpm", ENGINE_RPM),
+    Num("idle_speed_rpm", "rpm", ENGINE_RPM),
+    Num("max_speed_rpm", "rpm", ENGINE_RPM),
+    Num("bore_mm", "mm", ENGINE_MM),
+    Num("stroke_mm", "mm", ENGINE_MM),
+    Int("cylinders", "[1, 24]"),  # the largest rail and marine engines have 20
+    Num("boost_factor", "", "[1, 6]", why="peak pressure over the naturally aspirated one: 1 without a turbocharger"),
+    Num("inertia_kgm2", "kg m2", "(0, 1000]"),
+    Num("idle_fuel_lph", "l/h", "(0, 200]", why="engines idle on 1-40 l/h; the fuel map bounds it too"),
+    Num("mass_kg", "kg", "(0, 100000]", default=ABSENT),  # optional: dry + fill; ems.studies.sweep derives the loco's mass
     Num("fuel_density_kg_per_l", "kg/l", "[0.6, 1.1]", default=0.835,
         why="liquid fuels lie in it (diesel 0.82-0.845); 835 would be kg/m3"),
     Num("fuel_lhv_MJ_per_kg", "MJ/kg", "[15, 50]", default=42.7,
         why="liquid fuels lie in it (methanol 20, diesel 42.7); 42700 would be kJ/kg"),
-    Table("friction", [
-        Num("fmep_const_bar", "bar", NONNEGATIVE, default=0.25),
-        Num("fmep_per_peak_pressure", "", NONNEGATIVE, default=0.005),
-        Num("fmep_per_piston_speed_bar_s_per_m", "bar s/m", NONNEGATIVE, default=0.09),
-        Num("fmep_per_piston_speed2_bar_s2_per_m2", "bar s2/m2", NONNEGATIVE, default=0.0009),
-        Num("peak_pressure_naturally_aspirated_bar", "bar", POSITIVE, default=70.0),
+    Table("friction", [  # Chen-Flynn: fmep 0.5-3 bar in all; each term within a few times the usual
+        Num("fmep_const_bar", "bar", "[0, 10]", default=0.25),
+        Num("fmep_per_peak_pressure", "", "[0, 0.1]", default=0.005),
+        Num("fmep_per_piston_speed_bar_s_per_m", "bar s/m", "[0, 2]", default=0.09),
+        Num("fmep_per_piston_speed2_bar_s2_per_m2", "bar s2/m2", "[0, 0.1]", default=0.0009),
+        Num("peak_pressure_naturally_aspirated_bar", "bar", "[10, 300]", default=70.0),
     ], default=DEFAULTS),
-    Table("fuel_map", [Text("file", nonempty=True), Text("source", default="")]),
+    Table("fuel_map", [Text("file", nonempty=True, kind=PATH), Text("source", default="")]),
 ])
 
 
@@ -272,6 +277,17 @@ def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed
     return powers, np.maximum.accumulate(speeds)
 
 
+def _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps):
+    """The idle fuel must be what the model uses: ``build_fuel_map`` keeps the no-load fuel below 90 % of the
+    map's fuel at its first torque column, and an idle fuel above that would be cut without a word."""
+    at_idle = float(np.interp(idle_w, omega, table[:, 0]))
+    if at_idle < idle_fuel_kgps * (1.0 - 1e-9):
+        first_lph = float(np.interp(idle_w, omega, table[:, 1])) / (e["fuel_density_kg_per_l"] / S_PER_H)
+        raise CaseError(path, "idle_fuel_lph", f"must be below 90 % of the fuel map's fuel at idle speed and its first "
+                                               f"torque column ({trq[1]:.0f} N m: {first_lph:.2f} l/h), which the "
+                                               f"no-load fuel is kept under, got {show(e['idle_fuel_lph'])}")
+
+
 # ---- the engine file ----------------------------------------------------------------------------------
 
 def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
@@ -314,9 +330,15 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
         from sim.components import engine as eng_eq
         return on(eng_eq.friction_torque_Nm, xp_numpy)(w, _FrictionOnly(**friction)) * w
 
+    idle_friction_W = float(friction_power_W(np.array([idle_w]))[0])
+    if not idle_friction_W > 0.0:
+        raise CaseError(path, "friction", f"gives no friction at idle speed ({idle_friction_W:g} W): the no-load fuel "
+                                          f"is made in proportion to the friction power; got every term 0")
+    idle_fuel_kgps = idle_fuel * density / 1000.0 / S_PER_H
     omega, trq, table, mt_w, mt = build_fuel_map(
         rpm, maxtrq, torque, bsfc, speed_scale=speed_scale, torque_scale=torque_scale, idle_rpm=idle_w / RPM,
-        idle_fuel_kgps=idle_fuel * density / 1000.0 / S_PER_H, friction_power_W=friction_power_W)
+        idle_fuel_kgps=idle_fuel_kgps, friction_power_W=friction_power_W)
+    _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps)
     return name, EngineParams(
         rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
         inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,

@@ -36,8 +36,8 @@ from sim.cases.schema import (
     ABSENT,
     EFFICIENCY,
     FRACTION,
-    NONNEGATIVE,
-    POSITIVE,
+    NAME,
+    PATH,
     Int,
     Num,
     Numbers,
@@ -64,92 +64,116 @@ WAGON_XI = {"P4": 1.055, "T4": 1.08, "T2": 1.08, "U4": 1.08, "U2": 1.08}
 
 # ---- the schema: every field of the vehicle file -----------------------------------------------------
 
+# Ranges: each field's physical range for a shunting (or any diesel-electric) locomotive, wide enough for
+# every real one and narrow enough that a unit slip (kg for t, W for kW, a percentage for a fraction) or a
+# value that would overflow after conversion (a mass of 1e306 t) is refused here, by name, before any
+# work. Named ranges are shared by the fields of one kind; the reasons are beside them.
+MASS_T = "[5, 500]"            # t: a road-rail tractor (about 10 t) to the heaviest locomotives (about 250 t)
+SPEED_KMH = "[5, 250]"         # km/h: below 5 km/h a locomotive cannot run a duty; above any diesel's top speed
+ACCEL_MPS2 = "[0.01, 3]"       # m/s2: adhesion caps a train near 0.3 g; below 0.01 a start takes hours
+RESISTANCE = "[0, 100]"        # N/kN (a), per km/h (b), per (km/h)^2 (c): Davis terms are 0.0001-5
+BUS_V = "[24, 5000]"           # V: a DC link from a 24 V test rig to 3 kV lines
+MACHINE_V = "[24, 10000]"      # V: a machine's rated line voltage
+MACHINE_A = "[1, 20000]"       # A: a machine's rated current
+MACHINE_RPM = "[100, 30000]"   # rpm: no traction machine is rated below 100 rpm (1e-6 rpm divides by zero)
+POWER_FACTOR = "[0.3, 1]"      # [-]: machines run at 0.7-0.95
+MACHINE_EFF = "[0.5, 1]"       # [-]: no machine, converter or gear is below 50 %; 95 would be a percentage
+POWER_KW = "[1, 10000]"        # kW: from a small shunter's motor to the largest locomotive
+RAMP_KW_S = "[0.1, 100000]"    # kW/s: an engine's power ramp; below 0.1 it takes hours to reach full power
+AUX_KW = "[0, 1000]"           # kW: an auxiliary's power
+CELL_V = "(0, 5]"              # V: every cell chemistry lies below 5 V (NiCd 1.2, LTO 2.3, NMC 3.7, LFP 3.3)
+PRESSURE_BAR = "(0, 20]"       # bar: a brake system's main reservoir runs at 8-10 bar
+
 VEHICLE = Table("", [
-    Text("name", nonempty=True),
+    Text("name", nonempty=True, kind=NAME),
     Text("description", default=""),
     Text("source", default=""),
-    Table("dc_bus", [Num("nominal_V", "V", POSITIVE)]),
+    Table("dc_bus", [Num("nominal_V", "V", BUS_V)]),
     Table("locomotive", [
-        Num("mass_t", "t", POSITIVE),
-        Num("adhesion_mass_t", "t", POSITIVE),
-        Num("rotating_mass_coeff", "", "[1, inf)", why="the rotating parts add to the mass"),
-        Numbers("resistance_N_per_kN", "N/kN", NONNEGATIVE, length=3),
-        Num("max_speed_kmh", "km/h", POSITIVE),
-        Num("max_acceleration_mps2", "m/s2", POSITIVE),
-        Num("service_deceleration_mps2", "m/s2", POSITIVE),
-        Num("coast_band_kmh", "km/h", NONNEGATIVE),
+        Num("mass_t", "t", MASS_T),
+        Num("adhesion_mass_t", "t", MASS_T),
+        Num("rotating_mass_coeff", "", "[1, 2]", why="the rotating parts add 5-30 % to the mass"),
+        Numbers("resistance_N_per_kN", "N/kN", RESISTANCE, length=3),
+        Num("max_speed_kmh", "km/h", SPEED_KMH),
+        Num("max_acceleration_mps2", "m/s2", ACCEL_MPS2),
+        Num("service_deceleration_mps2", "m/s2", ACCEL_MPS2),
+        Num("coast_band_kmh", "km/h", "[0, 50]", why="the speed lost coasting before traction resumes"),
     ]),
     Table("engine", [
-        Text("file", nonempty=True),
-        Num("ramp_up_kW_per_s", "kW/s", POSITIVE),
-        Num("ramp_down_kW_per_s", "kW/s", POSITIVE),
+        Text("file", nonempty=True, kind=PATH),
+        Num("ramp_up_kW_per_s", "kW/s", RAMP_KW_S),
+        Num("ramp_down_kW_per_s", "kW/s", RAMP_KW_S),
     ]),
     Table("generator", [
-        Num("rated_voltage_V", "V", POSITIVE),
-        Num("rated_current_A", "A", POSITIVE),
-        Num("power_factor", "", EFFICIENCY),
-        Num("rated_efficiency", "", EFFICIENCY),
-        Num("rated_speed_rpm", "rpm", POSITIVE),
+        Num("rated_voltage_V", "V", MACHINE_V),
+        Num("rated_current_A", "A", MACHINE_A),
+        Num("power_factor", "", POWER_FACTOR),
+        Num("rated_efficiency", "", MACHINE_EFF),
+        Num("rated_speed_rpm", "rpm", MACHINE_RPM),
         Num("joule_share", "", EFFICIENCY, default=0.5),
-        Num("inertia_kgm2", "kg m2", NONNEGATIVE),
-        Num("rectifier_efficiency", "", EFFICIENCY),
+        Num("inertia_kgm2", "kg m2", "[0, 1000]"),
+        Num("rectifier_efficiency", "", MACHINE_EFF),
     ]),
     Table("traction_motor", [
-        Int("count"),
-        Num("rated_power_kW", "kW", POSITIVE),
-        Num("rated_speed_rpm", "rpm", POSITIVE),
-        Num("rated_voltage_V", "V", POSITIVE),
-        Num("rated_current_A", "A", POSITIVE),
-        Num("power_factor", "", EFFICIENCY),
+        Int("count", "[1, 24]"),   # one motor per axle: 12 axles is the largest locomotive, doubled for margin
+        Num("rated_power_kW", "kW", POWER_KW),
+        Num("rated_speed_rpm", "rpm", MACHINE_RPM),
+        Num("rated_voltage_V", "V", MACHINE_V),
+        Num("rated_current_A", "A", MACHINE_A),
+        Num("power_factor", "", POWER_FACTOR),
         Num("joule_share", "", EFFICIENCY, default=0.6),
-        Num("voltage_per_dc_V", "V/V", POSITIVE),
-        Num("max_torque_Nm", "N m", POSITIVE),
-        Num("max_power_kW", "kW", POSITIVE),
-        Num("converter_efficiency", "", EFFICIENCY),
-        Num("gear_ratio", "", POSITIVE),
-        Num("gear_efficiency", "", EFFICIENCY),
-        Num("wheel_diameter_m", "m", POSITIVE),
+        Num("voltage_per_dc_V", "V/V", "(0, 1.5]", why="an inverter's line voltage per DC volt is 0.61-0.78"),
+        Num("max_torque_Nm", "N m", "[1, 100000]"),
+        Num("max_power_kW", "kW", POWER_KW),
+        Num("converter_efficiency", "", MACHINE_EFF),
+        Num("gear_ratio", "", "[1, 30]"),
+        Num("gear_efficiency", "", MACHINE_EFF),
+        Num("wheel_diameter_m", "m", "[0.3, 2]", why="railway wheels are 0.6-1.25 m; 1000 would be mm"),
     ]),
     Table("battery", [
-        Int("cells_in_series"),
-        Int("strings_in_parallel"),
-        Num("cell_capacity_Ah", "Ah", POSITIVE),
-        Num("cell_nominal_V", "V", POSITIVE),
-        Num("cell_mass_kg", "kg", POSITIVE, default=ABSENT),        # optional, both: ems.studies.sweep derives the
-        Num("pack_mass_factor", "", "[1, inf)", default=ABSENT,     # pack's mass from the cells' (times this)
+        Int("cells_in_series", "[1, 5000]"),       # the pack's voltage is checked against the bus's too
+        Int("strings_in_parallel", "[1, 10000]"),
+        Num("cell_capacity_Ah", "Ah", "(0, 10000]"),
+        Num("cell_nominal_V", "V", CELL_V),
+        Num("cell_mass_kg", "kg", "(0, 1000]", default=ABSENT),     # optional, both: ems.studies.sweep derives the
+        Num("pack_mass_factor", "", "[1, 10]", default=ABSENT,      # pack's mass from the cells' (times this)
             why="a pack weighs at least its cells"),
-        Num("cell_resistance_mohm", "mOhm", POSITIVE),
-        Num("max_discharge_C", "1/h", POSITIVE),
-        Num("max_charge_C", "1/h", POSITIVE),
-        Num("cell_min_V", "V", POSITIVE),
-        Num("cell_max_V", "V", POSITIVE),
+        Num("cell_resistance_mohm", "mOhm", "(0, 10000]"),
+        Num("max_discharge_C", "1/h", "(0, 100]", why="even power cells stay below 100 C"),
+        Num("max_charge_C", "1/h", "(0, 100]", why="even power cells stay below 100 C"),
+        Num("cell_min_V", "V", CELL_V),
+        Num("cell_max_V", "V", CELL_V),
         Num("soc_min", "", FRACTION),
         Num("soc_max", "", FRACTION),
         Num("soc_derate_discharge", "", FRACTION),
         Num("soc_derate_charge", "", FRACTION),
         Num("soc_initial", "", FRACTION),
         Numbers("ocv_soc", "", FRACTION, increasing=True),
-        Numbers("ocv_cell_V", "V", POSITIVE, nondecreasing=True),
+        Numbers("ocv_cell_V", "V", CELL_V, nondecreasing=True),
     ], default=ABSENT),
     Table("auxiliaries", [
-        Num("grid24_kW", "kW", NONNEGATIVE),
-        Num("traction_blowers_min_kW", "kW", NONNEGATIVE),
-        Num("traction_blowers_max_kW", "kW", NONNEGATIVE),
-        Num("engine_cooling_min_kW", "kW", NONNEGATIVE),
-        Num("engine_cooling_max_kW", "kW", NONNEGATIVE),
-        Num("compressor_kW", "kW", NONNEGATIVE),
-        Num("compressor_free_air_m3_per_min", "m3/min", NONNEGATIVE),
-        Num("main_reservoir_m3", "m3", POSITIVE),
-        Num("compressor_on_bar", "bar", POSITIVE),
-        Num("compressor_off_bar", "bar", POSITIVE),
-        Num("leakage_m3_per_min_per_vehicle", "m3/min", NONNEGATIVE),
-        Num("brake_air_m3_per_MJ", "m3/MJ", NONNEGATIVE),
+        Num("grid24_kW", "kW", AUX_KW),
+        Num("traction_blowers_min_kW", "kW", AUX_KW),
+        Num("traction_blowers_max_kW", "kW", AUX_KW),
+        Num("engine_cooling_min_kW", "kW", AUX_KW),
+        Num("engine_cooling_max_kW", "kW", AUX_KW),
+        Num("compressor_kW", "kW", AUX_KW),
+        Num("compressor_free_air_m3_per_min", "m3/min", "[0, 100]"),
+        Num("main_reservoir_m3", "m3", "(0, 20]"),
+        Num("compressor_on_bar", "bar", PRESSURE_BAR),
+        Num("compressor_off_bar", "bar", PRESSURE_BAR),
+        Num("leakage_m3_per_min_per_vehicle", "m3/min", "[0, 10]"),
+        Num("brake_air_m3_per_MJ", "m3/MJ", "[0, 100]"),
     ]),
     Table("brakes", [
-        Num("resistor_max_kW", "kW", NONNEGATIVE),
-        Num("regen_min_speed_kmh", "km/h", NONNEGATIVE),
+        Num("resistor_max_kW", "kW", "[0, 20000]"),
+        Num("regen_min_speed_kmh", "km/h", "[0, 100]"),
     ]),
 ])
+
+# the battery sits directly on the DC bus: its nominal voltage lies within this factor of the bus's
+# (the shipped pack: 326 x 2.3 V = 750 V on 750 V; 100 000 cells, 230 kV, would break the energy balance)
+PACK_TO_BUS = (0.5, 1.5)
 
 
 # ---- vehicle --------------------------------------------------------------------------------------
@@ -192,6 +216,13 @@ def _check_vehicle(path, v):
         at_least(path, "battery.cell_nominal_V", b["cell_nominal_V"], "battery.cell_min_V", b["cell_min_V"])
         at_most(path, "battery.cell_nominal_V", b["cell_nominal_V"], "battery.cell_max_V", b["cell_max_V"])
         below(path, "battery.soc_min", b["soc_min"], "battery.soc_max", b["soc_max"])
+        pack_V, bus_V = b["cells_in_series"] * b["cell_nominal_V"], v["dc_bus"]["nominal_V"]
+        lo, hi = PACK_TO_BUS
+        if not lo * bus_V <= pack_V <= hi * bus_V:
+            raise CaseError(path, "battery.cells_in_series",
+                            f"gives a pack of {pack_V:g} V (x cell_nominal_V {b['cell_nominal_V']:g} V), outside "
+                            f"{lo:g}-{hi:g} times the bus's dc_bus.nominal_V {bus_V:g} V it sits on, "
+                            f"got {show(b['cells_in_series'])}")
         for key in ("soc_initial", "soc_derate_discharge", "soc_derate_charge"):
             at_least(path, f"battery.{key}", b[key], "battery.soc_min", b["soc_min"])
             at_most(path, f"battery.{key}", b[key], "battery.soc_max", b["soc_max"])

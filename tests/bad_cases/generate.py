@@ -90,7 +90,7 @@ CASES_ = [
     ("efficiency_above_one", "vehicle", "rated_efficiency = 0.95 ", "rated_efficiency = 1.05 ",
      "generator.rated_efficiency", "got 1.05"),
     ("efficiency_zero", "vehicle", "gear_efficiency = 0.975", "gear_efficiency = 0", "traction_motor.gear_efficiency",
-     "in (0, 1], got 0"),
+     "in [0.5, 1], got 0"),
     ("count_as_float", "vehicle", "count = 4 ", "count = 4.0 ", "traction_motor.count", "got 4.0"),
     ("count_as_bool", "vehicle", "count = 4 ", "count = true ", "traction_motor.count", "got True"),
     ("motor_current_too_low", "vehicle", "rated_current_A = 485 ", "rated_current_A = 400 ",
