@@ -119,14 +119,18 @@ def grade_at(t, s, m, duty):
 
 
 @jit
-def ideal_arrivals(duty, loco, dt):
+def ideal_arrivals(duty, loco, dt, max_steps, t_max):
     """Arrival time at every stop for the train control alone (no force or power limit): the schedule
-    against which time lost is measured. Returns an array of arrival times [s]; a stop the train control
-    itself cannot reach (it stands short of it for ``STALL_S``: a speed limit of zero on the way) and
-    every stop after it get ``inf``."""
+    against which time lost is measured. Returns (arrival times [s], and where it stopped short: the
+    movement, time [s] and path position [m], movement -1 if it did not). A stop the train control itself
+    cannot reach (it stands short of it for ``STALL_S``: a speed limit of zero on the way) and every stop
+    after it get ``inf``. The schedule stops after ``max_steps`` steps or at the time ``t_max`` [s]
+    (``sim.limits``: a cap, so that a crawling speed, a stop far away or a tiny step cannot loop for
+    ever); the stops it did not reach then get ``nan``."""
     n = duty.move_s_end_m.shape[0]
     out = np.full(n, np.inf)
     t = duty.start_dwell_s
+    steps = 0
     for m in range(n):
         s = duty.move_s_end_m[m - 1] if m > 0 else 0.0
         v = 0.0
@@ -144,11 +148,15 @@ def ideal_arrivals(duty, loco, dt):
                 s += 0.5 * (v + v1) * dt
                 v = v1
             t += dt
+            steps += 1
             if v <= 0.0 and duty.move_s_end_m[m] - s <= 1e-6:
                 break
+            if steps >= max_steps or t > t_max:
+                out[m:] = np.nan
+                return out, m, t, s
             standing_s = standing_s + dt if v <= 0.0 else 0.0
             if standing_s > STALL_S:
-                return out
+                return out, -1, t, s
         out[m] = t
         t += duty.move_dwell_s[m]
-    return out
+    return out, -1, t, 0.0

@@ -18,6 +18,7 @@ from sim.cases.duties import KIND_DISTANCE
 from sim.channels import N_CHANNELS
 from sim.control import check_parameters, has_python_side
 from sim.driver import STALL_S, ideal_arrivals
+from sim.limits import MAX_DUTY_S, MAX_STEPS, SizeError, check_steps, hours
 from sim.numba_cache import cached_njit
 from sim.plant import plant_of, plant_step
 from sim.results import Result
@@ -83,6 +84,17 @@ def _initial_state(vehicle, controller):
     return st
 
 
+def _ideal_schedule(duty, vehicle, dt_s):
+    """The train control's own arrival times (``sim.driver.ideal_arrivals``) within the limits of
+    ``sim.limits``; a SizeError saying where the schedule stopped if it does not fit in them."""
+    ideal, m, t, s = ideal_arrivals(duty.arrays, vehicle.loco, dt_s, MAX_STEPS, MAX_DUTY_S)
+    if m >= 0:
+        raise SizeError(f"{duty.name}: the ideal schedule stopped at move {m}, {s:.0f} m along the path at "
+                        f"t = {hours(t)}: the duty takes more than {hours(MAX_DUTY_S)} or {MAX_STEPS:.0e} steps "
+                        f"of {dt_s:g} s (sim.limits)")
+    return ideal
+
+
 def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1,
              t_limit_s: float | None = None) -> Result:
     """Simulate a duty with a vehicle under a controller, step by step.
@@ -125,7 +137,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
     check_parameters(controller)
     wall0 = time.perf_counter()
     d = duty.arrays
-    ideal = ideal_arrivals(d, vehicle.loco, dt_s) if d.kind == KIND_DISTANCE else np.zeros(0)
+    ideal = _ideal_schedule(duty, vehicle, dt_s) if d.kind == KIND_DISTANCE else np.zeros(0)
     ideal_end = (ideal[-1] + d.move_dwell_s[-1]) if d.kind == KIND_DISTANCE else d.trace_t_s[-1]
     if not math.isfinite(ideal_end):  # a stop the train control cannot reach: the run will stall short of it
         reached = ideal[np.isfinite(ideal)]
@@ -138,6 +150,7 @@ def simulate(vehicle, duty, controller, dt_s: float = 0.1, *, log_every: int = 1
     cs = np.array(controller.initial_state(), dtype=np.float64)
     cp = controller.parameters()
     arrivals = -np.ones(max(len(d.move_s_end_m), 1))
+    check_steps(ideal_end, dt_s, log_every, N_CHANNELS, f"{duty.name}")
     expected_rows = int((ideal_end * 1.3 + 1800.0) / dt_s / log_every) + 16
     plant = plant_of(vehicle)
     # a set-point controller runs Python between segments of control_dt_s; others run in one segment
