@@ -14,13 +14,21 @@ import argparse
 import sys
 
 from ems.commands.arguments import (
+    RunError,
     SolverError,
     UsageError,
     count,
-    count_named,
+    decision_dt,
     horizon,
-    nonnegative,
+    levels,
+    min_on_off,
+    plant_dt,
     positive,
+    repeat,
+    soc_points,
+    start_cost,
+    step,
+    workers,
 )
 from ems.commands.compare import cmd_compare
 from ems.commands.optimize import cmd_optimize
@@ -29,8 +37,9 @@ from ems.commands.simulate import cmd_simulate, print_summary
 from ems.commands.sweep import cmd_sweep
 from ems.studies.compare import STRATEGIES as COMPARE_STRATEGIES
 from sim.cases.errors import CaseError
+from sim.limits import SizeError
 
-__all__ = ["SolverError", "UsageError", "build_parser", "main", "print_summary"]
+__all__ = ["RunError", "SolverError", "UsageError", "build_parser", "main", "print_summary"]
 
 COMMANDS = {"simulate": cmd_simulate, "optimize": cmd_optimize, "reproduce": cmd_reproduce,
             "compare": cmd_compare, "sweep": cmd_sweep}
@@ -62,9 +71,9 @@ def _simulate_parser(sub):
     s.add_argument("--perturb", action="append", default=[], choices=["heavier", "extra-stop", "longer-dwells"],
                    help="mpc, rules: run a perturbed duty (+20 %% hauled mass, an unplanned 120 s stop, dwells "
                         "+50 %%); the MPC still previews the duty as planned (repeatable)")
-    s.add_argument("--repeat", type=count_named("--repeat"), default=1, metavar="N",
+    s.add_argument("--repeat", type=repeat, default=1, metavar="N",
                    help="the duty N times in a row (a shift), the train returning to the start in between")
-    s.add_argument("--dt", type=positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
+    s.add_argument("--dt", type=plant_dt, default=0.1, help="time step [s] (default 0.1)")
     s.add_argument("--log-every", type=count, default=1, help="log every N-th step (default 1; a long run "
                                                                  "keeps memory in proportion to the rows logged)")
     s.add_argument("--out", help="folder for the time series (CSV) and figures")
@@ -78,17 +87,17 @@ def _optimize_parser(sub):
     o.add_argument("--method", default="nlp", choices=["nlp", "dp", "bound"],
                    help="nlp: the DP-seeded NLP, CasADi + IPOPT (default); dp: dynamic programming; "
                         "bound: lower bound of the reference trajectory (Lagrangian dual, not certified)")
-    o.add_argument("--soc-points", type=count_named("--soc-points"), default=601,
+    o.add_argument("--soc-points", type=soc_points, default=601,
                    help="dp, and the DP that gives the nlp its engine sequence: SOC grid points")
-    o.add_argument("--levels", type=count_named("--levels"), default=51,
+    o.add_argument("--levels", type=levels, default=51,
                    help="dp, and the nlp's DP: engine power levels")
     o.add_argument("--no-grid-tolerance", action="store_true",
                    help="dp: skip the grid tolerance (a second solve with the SOC step halved)")
-    o.add_argument("--dt", type=positive("--dt"), default=1.0, help="decision interval [s] (default 1)")
+    o.add_argument("--dt", type=decision_dt, default=1.0, help="decision interval [s] (default 1)")
     o.add_argument("--soc-end", type=positive("--soc-end"), default=None, help="terminal SOC (default: the start)")
-    o.add_argument("--min-on", type=nonnegative("--min-on"), default=0.0, help="minimum engine on-time [s]")
-    o.add_argument("--min-off", type=nonnegative("--min-off"), default=0.0, help="minimum engine off-time [s]")
-    o.add_argument("--start-cost", type=nonnegative("--start-cost"), default=None,
+    o.add_argument("--min-on", type=min_on_off["--min-on"], default=0.0, help="minimum engine on-time [s]")
+    o.add_argument("--min-off", type=min_on_off["--min-off"], default=0.0, help="minimum engine off-time [s]")
+    o.add_argument("--start-cost", type=start_cost, default=None,
                    help="fuel cost of a start [kg] (default: calibrated on the simulator's start, about 5 g "
                         "for the DP, 4 g beyond the NLP's modelled ramp)")
     o.add_argument("--out", help="folder for the plan (CSV) and figures")
@@ -105,10 +114,10 @@ def _compare_parser(sub):
     c.add_argument("--strategies", default=",".join(COMPARE_STRATEGIES),
                    help=f"comma-separated (default all: {','.join(COMPARE_STRATEGIES)})")
     c.add_argument("--out", default="reports", help="report folder (default reports)")
-    c.add_argument("--dt", type=positive("--dt"), default=0.1, help="plant step [s] (default 0.1)")
-    c.add_argument("--step", type=positive("--step"), default=1.0,
+    c.add_argument("--dt", type=plant_dt, default=0.1, help="plant step [s] (default 0.1)")
+    c.add_argument("--step", type=step, default=1.0,
                    help="decision interval of NLP, DP and bound, control step of the MPC [s] (default 1)")
-    c.add_argument("--workers", type=count_named("--workers"), default=None, help="processes (default: all cores)")
+    c.add_argument("--workers", type=workers, default=None, help="processes (default: all cores)")
     c.add_argument("--json", action="store_true", help="print the results object (results.json) instead")
 
 
@@ -116,8 +125,8 @@ def _reproduce_parser(sub):
     r = sub.add_parser("reproduce", help="the paper's study: 3 variants x 8 duties, report beside the paper's figures")
     r.add_argument("--cases", default="cases", help="case folder with vehicles/ and duties/ (default cases)")
     r.add_argument("--out", default="reports/paper", help="report folder (default reports/paper)")
-    r.add_argument("--dt", type=positive("--dt"), default=0.1, help="time step [s] (default 0.1)")
-    r.add_argument("--workers", type=count_named("--workers"), default=None, help="processes (default: all cores)")
+    r.add_argument("--dt", type=plant_dt, default=0.1, help="time step [s] (default 0.1)")
+    r.add_argument("--workers", type=workers, default=None, help="processes (default: all cores)")
     r.add_argument("--json", action="store_true", help="print the whole table as one JSON object")
 
 
@@ -136,24 +145,32 @@ def _sweep_parser(sub):
                    help="local processes (default) or a Dask distributed cluster")
     w.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask: the scheduler (tcp://host:8786); without it a local Dask cluster of --workers")
-    w.add_argument("--workers", type=count_named("--workers"), default=None, help="processes (default: all cores)")
+    w.add_argument("--workers", type=workers, default=None, help="processes (default: all cores)")
     w.add_argument("--out", default="reports/sweep", help="folder of results.csv, results.parquet, figures "
                                                           "(run again to resume; default reports/sweep)")
-    w.add_argument("--dt", type=positive("--dt"), default=0.1, help="plant step [s] (default 0.1)")
-    w.add_argument("--step", type=positive("--step"), default=1.0, help="decision interval of the bound [s] (default 1)")
+    w.add_argument("--dt", type=plant_dt, default=0.1, help="plant step [s] (default 0.1)")
+    w.add_argument("--step", type=step, default=1.0, help="decision interval of the bound [s] (default 1)")
     w.add_argument("--json", action="store_true", help="print one JSON object (the rows included)")
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    """Run the command of ``argv``; the exit code: 0 done, 1 a run or solver that failed (one line on stderr
+    saying why), 2 bad input (one line naming the file, field and value, or the option), 130 Ctrl-C."""
     try:
+        args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
-    except (CaseError, UsageError) as exc:
+    except (CaseError, UsageError, SizeError) as exc:
         sys.stderr.write(f"ems: error: {exc}\n")
         return 2
     except SolverError as exc:
         sys.stderr.write(f"ems: solver: {exc}\n")
         return 1
+    except RunError as exc:
+        sys.stderr.write(f"ems: run: {exc}\n")
+        return 1
+    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback, the shell's code for SIGINT
+        sys.stderr.write("ems: interrupted\n")
+        return 130
     except BrokenPipeError:  # output piped into `head`: stop quietly
         sys.stderr.close()
         return 0

@@ -82,6 +82,29 @@ def make_controller(name: str, vehicle=None, **options):
     return getattr(importlib.import_module(module), cls).for_vehicle(vehicle, **options)
 
 
+def option_ranges(name: str, vehicle) -> dict:
+    """The options of strategy ``name`` for ``vehicle`` with their ranges, ``{option: (lo, hi, unit, why)}``
+    (the rules' classes and the MPC declare them; the plans and the bound take none)."""
+    s = get(name)
+    if s.family == "rule":
+        module, cls = s.controller.split(":")
+        return getattr(importlib.import_module(module), cls).option_ranges(vehicle)
+    if s.family == "mpc":
+        from ems.mpc.controller import option_ranges as mpc_ranges
+        return mpc_ranges(vehicle)
+    return {}
+
+
+def option_problem(name: str, options: dict) -> str | None:
+    """What is wrong between the options of strategy ``name`` (each within its range), or None."""
+    s = get(name)
+    if s.family != "rule":
+        return None
+    module, cls = s.controller.split(":")
+    check = getattr(getattr(importlib.import_module(module), cls), "option_problem", None)
+    return check(options) if check else None
+
+
 def on_baseline() -> tuple[str, ...]:
     """Strategies ``ems compare`` runs on the baseline (conventional) vehicle."""
     return tuple(n for n, s in STRATEGIES.items() if s.on_baseline)

@@ -17,8 +17,13 @@ class SolverError(RuntimeError):
     """An optimiser gave no usable answer (its status is in the message)."""
 
 
-def number(name, *, lower, strict, integer=False):
-    """argparse type: a finite number above ``lower`` (``strict``: not equal to it)."""
+class RunError(RuntimeError):
+    """A run completed but its figures cannot be trusted (``ems.commands.checks``): exit 1 with the reason."""
+
+
+def number(name, *, lower, strict, integer=False, practical=None, unit="", why=""):
+    """argparse type: a finite number above ``lower`` (``strict``: not equal to it) and, if given, within the
+    closed ``practical`` range (lo, hi) [``unit``], whose reason ``why`` the message gives."""
     kind = "a whole number" if integer else "a number"
     def parse(text):
         try:
@@ -27,30 +32,70 @@ def number(name, *, lower, strict, integer=False):
             raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}") from None
         if not (math.isfinite(v) and (v > lower if strict else v >= lower)):
             raise argparse.ArgumentTypeError(f"{name} must be {'>' if strict else '>='} {lower:g}, got {text!r}")
+        if practical is not None and not practical[0] <= v <= practical[1]:
+            u = f" {unit}" if unit else ""
+            raise argparse.ArgumentTypeError(f"{name} must be in [{practical[0]:g}, {practical[1]:g}]{u}"
+                                             f"{f' ({why})' if why else ''}, got {text!r}")
         return v
     return parse
 
 
-def positive(name):
-    return number(name, lower=0, strict=True)
+def positive(name, practical=None, unit="", why=""):
+    return number(name, lower=0, strict=True, practical=practical, unit=unit, why=why)
 
 
-def nonnegative(name):
-    return number(name, lower=0, strict=False)
+def nonnegative(name, practical=None, unit="", why=""):
+    return number(name, lower=0, strict=False, practical=practical, unit=unit, why=why)
 
 
-def count_named(name):
-    return number(name, lower=1, strict=False, integer=True)
+def count_named(name, practical=None, why=""):
+    return number(name, lower=1, strict=False, integer=True, practical=practical, why=why)
 
 
-count = count_named("--log-every")
+# ---- the options' practical ranges (each with its reason; sim.limits bounds the runs they make) -------
+# the plant step: below 1 ms a shift is tens of millions of steps; above 1 s the engine's speed-up and
+# power ramps (1-3 s) and the train control's braking are not resolved (duty 5, battery-preferred: fuel
+# 1 % below the 0.1 s run at 1 s, 2.3 % at 2 s, and the time lost a factor 8 off)
+PLANT_DT_S = (0.001, 1.0)
+# the optimisers' decision interval and the MPC's control step: a whole number of plant steps, at most a
+# minute (an engine start, a stop's braking and the ramps are averaged out over longer intervals)
+DECISION_S = (0.1, 60.0)
+# the MPC's preview: up to 4 h (longer than any shipped duty: use 'duty' for the whole duty); the QP grows
+# with it (one interval per coarse_s)
+HORIZON_S = (1.0, 4 * 3600.0)
+REPEAT = (1, 100)            # rounds of a duty in a shift (100 of the shortest shipped duty: 80 h, over sim.limits)
+LOG_EVERY = (1, 1_000_000)   # log every N-th step: beyond a million steps nothing but the last row is logged
+WORKERS = (1, 256)           # processes: each holds a few hundred MB; more than 256 is a slip
+# the DP's grids: a SOC grid coarser than 51 points (a step of 1.8 pp of the hybrid 744's 90 % window, more
+# than a minute at full charging power) or fewer than 5 engine levels gives optima that mean nothing
+# (duty 5: 10.78 kg at 2 SOC points for a 4.39 kg optimum); the upper limits bound the DP's tables in memory
+# (points x levels x intervals)
+SOC_POINTS = (51, 5001)
+LEVELS = (5, 501)
+MIN_ON_OFF_S = (0.0, 3600.0)  # minimum engine on/off time: an hour at most (longer is minutes typed as seconds)
+START_COST_KG = (0.0, 1.0)    # fuel of an engine start: the simulator's is about 5 g; 1 kg is 200 starts
+
+plant_dt = positive("--dt", PLANT_DT_S, "s", "the plant step: 1 ms to 1 s resolve the engine and the train")
+decision_dt = positive("--dt", DECISION_S, "s", "the decision interval: a whole number of plant steps, "
+                                                "at most a minute")
+step = positive("--step", DECISION_S, "s", "the decision interval: a whole number of plant steps, "
+                                           "at most a minute")
+repeat = count_named("--repeat", REPEAT, "rounds of a duty in a shift")
+workers = count_named("--workers", WORKERS, "processes")
+soc_points = count_named("--soc-points", SOC_POINTS, "a coarser SOC grid gives optima that mean nothing; "
+                                                     "a finer one does not fit in memory")
+levels = count_named("--levels", LEVELS, "fewer engine power levels give optima that mean nothing; "
+                                         "more do not fit in memory")
+count = count_named("--log-every", LOG_EVERY)
+min_on_off = {name: nonnegative(name, MIN_ON_OFF_S, "s", "an hour at most") for name in ("--min-on", "--min-off")}
+start_cost = nonnegative("--start-cost", START_COST_KG, "kg", "a start burns about 5 g")
 
 
 def horizon(text):
-    """argparse type of --horizon: seconds > 0, or 'duty' (also 'inf') for the whole duty."""
+    """argparse type of --horizon: seconds > 0 (``HORIZON_S``), or 'duty' (also 'inf') for the whole duty."""
     if text.strip().lower() in ("duty", "inf"):
         return math.inf
-    return positive("--horizon")(text)
+    return positive("--horizon", HORIZON_S, "s", "longer previews: 'duty' for the whole duty")(text)
 
 
 def options(pairs):
@@ -67,6 +112,32 @@ def options(pairs):
     return out
 
 
+def check_options(strategy, opts: dict, vehicle) -> dict:
+    """``--option`` values of ``strategy`` (``options``' dict) checked against the strategy's own ranges for
+    ``vehicle`` (``ems.registry.option_ranges``) before any work: an unknown option or a value outside its
+    range is a UsageError naming it. Returns ``opts`` (whole numbers where the range is of whole numbers)."""
+    from ems import registry
+    ranges = registry.option_ranges(strategy, vehicle)
+    out = {}
+    for name, v in opts.items():
+        if name not in ranges:
+            known = ", ".join(sorted(ranges)) or "none"
+            raise UsageError(f"--option: strategy {strategy!r} has no option {name!r} (known: {known}"
+                             f"{'; horizon: --horizon' if strategy == 'mpc' else ''})")
+        lo, hi, unit, why = ranges[name]
+        if not lo <= v <= hi:
+            u = f" {unit}" if unit else ""
+            raise UsageError(f"--option: {name} must be in [{lo:g}, {hi:g}]{u} ({why}), got {v:g}")
+        whole = isinstance(lo, int) and isinstance(hi, int)
+        if whole and v != int(v):
+            raise UsageError(f"--option: {name} must be a whole number, got {v:g}")
+        out[name] = int(v) if whole else v
+    problem = registry.option_problem(strategy, out)
+    if problem:
+        raise UsageError(f"--option: {problem}")
+    return out
+
+
 def check_step(args):
     """--step must be a whole number of plant steps (--dt): the optimisers' intervals are made of them."""
     from ems.optimal.demand import steps_per_interval
@@ -76,11 +147,25 @@ def check_step(args):
         raise UsageError(f"--step: {args.step:g} s must be a whole multiple of --dt {args.dt:g} s") from None
 
 
+def check_run_size(duty, dt_s, log_every=1):
+    """The run of ``duty`` at the plant step ``dt_s`` [s] fits in ``sim.limits`` (steps, logged bytes), judged
+    by the duty's shortest possible duration before anything runs; a UsageError on --dt otherwise."""
+    from sim.cases.duties import KIND_TRACE, shortest_duration_s
+    from sim.channels import N_CHANNELS
+    from sim.limits import SizeError, check_steps
+    a = duty.arrays
+    duration = float(a.trace_t_s[-1]) if a.kind == KIND_TRACE else shortest_duration_s(a)[0]
+    try:
+        check_steps(duration, dt_s, log_every, N_CHANNELS, f"{duty.path} at least")
+    except SizeError as exc:
+        raise UsageError(f"--dt: {exc}") from None
+
+
 def unique_duties(args):
-    """--duty without repeats (default duty 5), every file read here: a bad one is one clear line before any
-    worker starts."""
+    """--duty without repeats (default duty 5), every file read here and its run's size checked at --dt: a
+    bad one is one clear line before any worker starts."""
     from sim.cases.duties import load_duty
     duties = list(dict.fromkeys(args.duty or ["cases/duties/duty5.toml"]))
     for duty in duties:
-        load_duty(duty)
+        check_run_size(load_duty(duty), args.dt)
     return duties

@@ -4,7 +4,47 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ems.commands.arguments import SolverError, UsageError
+from ems.checks import balance_problem, replay_warning
+from ems.commands.arguments import RunError, SolverError, UsageError
+
+# what each method reads of the options (dest: the default it has when not given); another method's option
+# is refused, not ignored
+_METHOD_OPTIONS = {"soc_end": ("nlp", "dp"), "soc_points": ("nlp", "dp"), "levels": ("nlp", "dp"),
+                   "no_grid_tolerance": ("dp",), "min_on": ("nlp",), "min_off": ("nlp",),
+                   "start_cost": ("nlp", "dp"), "dt": ("nlp", "dp")}
+_DEFAULTS = {"dt": 1.0, "soc_end": None, "soc_points": 601, "levels": 51, "no_grid_tolerance": False, "min_on": 0.0,
+             "min_off": 0.0, "start_cost": None}
+PLANT_DT_S = 0.1  # the step the plans are replayed at (``ems.optimal.optimize``, ``ems.optimal.demand``)
+
+
+def check_method_options(args):
+    """Every option given is one the method reads, and --dt is a whole number of plant steps."""
+    from ems.optimal.demand import steps_per_interval
+    for dest, methods in _METHOD_OPTIONS.items():  # the bound works on every plant step: no --dt
+        if args.method not in methods and getattr(args, dest) != _DEFAULTS[dest]:
+            flag = "--" + dest.replace("_", "-")
+            raise UsageError(f"{flag}: --method {args.method} does not use it (it is for "
+                             f"{' and '.join(methods)}), got {getattr(args, dest)!r}")
+    try:
+        steps_per_interval(args.dt, PLANT_DT_S)
+    except ValueError:
+        raise UsageError(f"--dt: {args.dt:g} s must be a whole multiple of the plant step {PLANT_DT_S:g} s") from None
+
+
+def check_soc_end(args, vehicle):
+    """--soc-end lies in the battery's SOC window."""
+    bat = vehicle.battery
+    if args.soc_end is not None and not bat.soc_min <= args.soc_end <= bat.soc_max:
+        raise UsageError(f"--soc-end must be in the SOC window of {vehicle.name!r} [{bat.soc_min:g}, "
+                         f"{bat.soc_max:g}], got {args.soc_end:g}")
+
+
+def checked_replay(replay):
+    """The replay of a plan, its energy balance checked (``ems.checks``); a RunError otherwise."""
+    problem = balance_problem(replay.summary())
+    if problem:
+        raise RunError(problem)
+    return replay
 
 
 def planned(vehicle, duty, **kw):
@@ -26,6 +66,7 @@ def _need_battery(vehicle):
 
 
 def cmd_optimize(args):
+    check_method_options(args)
     if args.method != "nlp":
         return _cmd_dp_or_bound(args)
     from ems.optimal.dp import DpOptions
@@ -36,11 +77,16 @@ def cmd_optimize(args):
     from sim.cases.vehicles import load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
+    _need_battery(vehicle)
+    check_soc_end(args, vehicle)
     duty = load_duty(args.duty)
     opts = NlpOptions(soc_end=args.soc_end, start_cost_kg=args.start_cost, min_on_s=args.min_on,
                       min_off_s=args.min_off,
                       dp=DpOptions(soc_points=args.soc_points, levels=args.levels, grid_tolerance=False))
     plan, replay, report = planned(vehicle, duty, dt_s=args.dt, opts=opts)
+    checked_replay(replay)
+    warning = replay_warning(plan.fuel_kg, report.get("replay_error_pct"))
+    report["warnings"] = [warning] if warning else []
     report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg)
     report.update({"vehicle": vehicle.name, "duty": duty.name, "method": args.method})
     if args.out:
@@ -79,6 +125,8 @@ def _print_plan(args, vehicle, duty, plan, report):
       f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")
     for name, r in report["rules"].items():
         w(f"  against {name:<18s}: {r['fuel_kg']:.3f} kg, saving {r['saving_pct']:.1f} %\n")
+    for warning in report["warnings"]:
+        w(f"  WARNING             : {warning}\n")
     if args.out:
         w(f"  wrote {args.out}/ (plan CSV, figures)\n")
 
@@ -92,8 +140,9 @@ def _cmd_dp_or_bound(args):
     from sim.cases.vehicles import load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
-    duty = load_duty(args.duty)
     _need_battery(vehicle)
+    check_soc_end(args, vehicle)
+    duty = load_duty(args.duty)
     try:
         demand = reference_demand(vehicle, duty, args.dt)
         report, text = (_bound if args.method == "bound" else _dp)(args, vehicle, duty, demand)
@@ -101,6 +150,9 @@ def _cmd_dp_or_bound(args):
         raise SolverError(str(exc)) from None
     report.update({"vehicle": vehicle.name, "duty": duty.name})
     print(dumps(report) if args.json else f"{vehicle.name} on {duty.name}: {text}")
+    if not args.json:
+        for warning in report.get("warnings", []):
+            print(f"  WARNING: {warning}")
     return 0
 
 
@@ -123,13 +175,15 @@ def _dp(args, vehicle, duty, demand):
     plan = solve(vehicle, demand, DpOptions(soc_points=args.soc_points, levels=args.levels,
                                              start_cost_kg=args.start_cost, soc_end=args.soc_end,
                                              grid_tolerance=not args.no_grid_tolerance))
-    replay = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"))
+    replay = checked_replay(simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp")))
     rep = replay_report(plan, replay)
+    warning = replay_warning(plan.fuel_kg, rep["replay_error_pct"])
     report = {"method": "dp", "fuel_kg": plan.fuel_kg, "fuel_soc_corrected_kg": plan.fuel_soc_corrected_kg,
               "soc_end": float(plan.soc[-1]), "engine_starts": plan.starts, "solve_s": plan.solve_s,
               "grid": plan.grid, "replay_fuel_kg": rep["replay_fuel_kg"],
               "replay_completed": rep["replay_completed"], "grid_tolerance_kg": plan.grid_tolerance_kg,
-              "start_cost_kg": plan.start_cost_kg, "replay_error_pct": rep["replay_error_pct"]}
+              "start_cost_kg": plan.start_cost_kg, "replay_error_pct": rep["replay_error_pct"],
+              "warnings": [warning] if warning else []}
     tol = "" if plan.grid_tolerance_kg is None else f" +- {plan.grid_tolerance_kg:.3f} kg (grid)"
     text = (f"DP optimum {plan.fuel_kg:.3f} kg (at the start SOC {plan.fuel_soc_corrected_kg:.3f} kg{tol}), "
             f"{plan.starts} starts at {1e3 * plan.start_cost_kg:.1f} g, end SOC {100 * plan.soc[-1]:.2f} %, "

@@ -4,9 +4,29 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ems.commands.arguments import SolverError, UsageError, options
+from ems.checks import balance_problem, replay_warning
+from ems.commands.arguments import RunError, SolverError, UsageError, check_options, check_run_size, options
 from ems.commands.optimize import planned
 from sim.cases.errors import CaseError
+
+
+def _check_strategy(args):
+    """--strategy is one ``ems simulate`` runs, and the options given are ones it reads (an option it would
+    ignore is refused, not dropped)."""
+    from ems import registry
+    try:
+        family = registry.get(args.strategy).family
+    except ValueError as exc:
+        raise UsageError(f"--strategy: {exc}") from None
+    if family not in ("rule", "mpc") and args.strategy != "nlp":
+        raise UsageError(f"--strategy: {args.strategy!r} is not simulated by ems simulate; use ems optimize "
+                         f"--method {args.strategy}")
+    if args.horizon is not None and family != "mpc":
+        raise UsageError(f"--horizon: only the mpc previews the duty; strategy {args.strategy!r} has no horizon")
+    if args.option and args.strategy == "nlp":
+        raise UsageError("--option: strategy 'nlp' takes no options (ems optimize sets the plan's)")
+    if args.perturb and args.strategy == "nlp":
+        raise UsageError("--perturb: a plan is made for the duty it replays; use it with mpc or a rule")
 
 
 def cmd_simulate(args):
@@ -14,16 +34,19 @@ def cmd_simulate(args):
     from sim.cases.vehicles import load_vehicle
     from sim.simulator import simulate
 
+    _check_strategy(args)
+    opts = options(args.option)
     vehicle = load_vehicle(args.vehicle)
     planned_duty, duty = _duties(args)
     if args.strategy == "mpc":
         return _mpc_run(args, vehicle, planned_duty, duty)
-    if args.perturb and args.strategy == "nlp":
-        raise UsageError("--perturb: a plan is made for the duty it replays; use it with mpc or a rule")
     if args.strategy == "nlp":
         _, result, report = planned(vehicle, duty, dt_s=1.0, sim_dt_s=args.dt, log_every=args.log_every)
         return _report_run(args, vehicle, duty, result, extra=report)
-    opts = options(args.option)
+    if args.strategy != "conventional" and not vehicle.battery.present:
+        raise UsageError(f"--strategy: strategy {args.strategy!r} needs a battery; vehicle {vehicle.name!r} "
+                         "has none")
+    opts = check_options(args.strategy, opts, vehicle)
     try:
         controller = make_controller(args.strategy, vehicle, **opts)
     except TypeError as exc:  # an option the strategy does not have
@@ -44,6 +67,7 @@ def _duties(args):
         if isinstance(exc, CaseError):
             raise
         raise UsageError(f"--repeat: {exc}") from None
+    check_run_size(duty, args.dt, args.log_every)
     planned_duty = duty
     try:
         for name in args.perturb:
@@ -53,19 +77,14 @@ def _duties(args):
     return planned_duty, duty
 
 
-def _mpc_options(args):
+def _mpc_options(args, vehicle):
     """--option and --horizon as the fields of ``MpcOptions``."""
     import dataclasses
 
     from ems.mpc.controller import MpcOptions
-    opts = options(args.option)
+    opts = check_options("mpc", options(args.option), vehicle)
     known = {f.name for f in dataclasses.fields(MpcOptions)}
-    for name in opts:
-        if name not in known or name == "horizon_s":
-            raise UsageError(f"--option: strategy 'mpc' has no option {name!r} "
-                             f"(known: {', '.join(sorted(k for k in known if k != 'horizon_s'))}; horizon: --horizon)")
-    if "qp_max_iter" in opts:
-        opts["qp_max_iter"] = int(opts["qp_max_iter"])
+    assert set(opts) <= known - {"horizon_s"}  # the MPC's ranges name its options
     if args.horizon is not None:
         opts["horizon_s"] = args.horizon
     return MpcOptions(**opts)
@@ -78,7 +97,7 @@ def _mpc_run(args, vehicle, planned_duty, duty):
     from sim.simulator import simulate
     if not vehicle.battery.present:
         raise UsageError(f"--strategy mpc: vehicle {vehicle.name!r} has no battery to split the power with")
-    opts = _mpc_options(args)
+    opts = _mpc_options(args, vehicle)
     try:
         controller = mpc_for(vehicle, planned_duty, opts, sim_dt_s=args.dt)
     except NlpError as exc:
@@ -94,6 +113,10 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
     battery's run: ``ems.optimal.recharge``); exit 1 if the duty was not completed."""
     from ems.optimal.recharge import run_keys
     controller = result.controller
+    problem = balance_problem(result.summary())
+    if problem:
+        raise RunError(problem)
+    warning = replay_warning(extra.get("fuel_kg"), extra.get("replay_error_pct")) if extra else None
     at_start = run_keys(result) if vehicle.battery.present else None
     if args.out:
         out = Path(args.out)
@@ -110,6 +133,7 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
             summary["plan"] = {k: v for k, v in extra.items() if k != "stages"}
         if mpc:
             summary.update(mpc)
+        summary["warnings"] = [warning] if warning else []
         print(dumps(summary))
     else:
         print_summary(result)
@@ -120,6 +144,8 @@ def _report_run(args, vehicle, duty, result, extra=None, mpc=None):
             print(f"  MPC                 : {mpc['mpc_steps']} QPs, {mpc['mpc_fallbacks']} fallbacks to battery-preferred "
                   f"({mpc['qp_retries']} solved again from cold), QP median {mpc['qp_median_ms']:.2f} ms, "
                   f"p99 {mpc['qp_p99_ms']:.2f} ms; fuel at the start SOC {mpc['fuel_soc_corrected_kg']:.2f} kg")
+        if warning:
+            print(f"  WARNING             : {warning}")
         if args.out:
             print(f"  wrote {args.out}/{vehicle.name}_{duty.name}_{controller.name}.csv and figures")
     return 0 if result.completed else 1

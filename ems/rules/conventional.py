@@ -64,3 +64,12 @@ class Conventional:
     @classmethod
     def for_vehicle(cls, vehicle, **options):
         return cls(**options)
+
+    @classmethod
+    def option_ranges(cls, vehicle) -> dict:
+        """Each option's range (lo, hi, unit, why), checked by the command line before the run."""
+        return {"idle_shutdown_s": IDLE_SHUTDOWN_RANGE}
+
+
+# a day at most: a longer idle before shutdown is a slip (minutes typed as seconds, or hours as minutes)
+IDLE_SHUTDOWN_RANGE = (0.0, 86400.0, "s", "idling before the engine stops: a day at most")

@@ -87,6 +87,21 @@ class _Hybrid:
             options["p_charge_W"] = best_charging_power_W(eng, gen)
         return cls(capacity_J=vehicle.battery.capacity_J, p_max_W=max_dc_power_W(eng, gen), **options)
 
+    @classmethod
+    def option_ranges(cls, vehicle) -> dict:
+        """Each option's range (lo, hi, unit, why) for ``vehicle``, checked by the command line before the run:
+        the thresholds within the battery's SOC window, the charging power between a twentieth of the
+        generator set's largest DC power (below, a charge takes hours of idle fuel) and that power, the
+        minimum on-time an hour at most."""
+        bat = vehicle.battery
+        window = (bat.soc_min, bat.soc_max, "", "the battery's SOC window")
+        p_max = max_dc_power_W(vehicle.engine, vehicle.generator) if bat.present else 0.0
+        return {"soc_stop": window, "soc_end": window, "min_on_s": MIN_ON_RANGE,
+                "p_charge_W": (0.05 * p_max, p_max, "W", "5-100 % of the generator set's largest DC power")}
+
+
+MIN_ON_RANGE = (0.0, 3600.0, "s", "an hour at most")
+
 
 @jit
 def diesel_preferred_decide(p, cs, obs):
@@ -146,6 +161,11 @@ class DieselPreferred(_Hybrid):
     def parameters(self) -> DieselPreferredParams:
         return DieselPreferredParams(*(float(getattr(self, f)) for f in DieselPreferredParams._fields))
 
+    @classmethod
+    def option_ranges(cls, vehicle) -> dict:
+        from ems.rules.conventional import IDLE_SHUTDOWN_RANGE
+        return {**super().option_ranges(vehicle), "idle_shutdown_s": IDLE_SHUTDOWN_RANGE}
+
 
 @dataclass(frozen=True)
 class BatteryPreferred(_Hybrid):
@@ -154,6 +174,22 @@ class BatteryPreferred(_Hybrid):
 
     def parameters(self) -> BatteryPreferredParams:
         return BatteryPreferredParams(*(float(getattr(self, f)) for f in BatteryPreferredParams._fields))
+
+    @classmethod
+    def option_ranges(cls, vehicle) -> dict:
+        bat = vehicle.battery
+        return {**super().option_ranges(vehicle),
+                "soc_start": (bat.soc_min, bat.soc_max, "", "the battery's SOC window, below soc_stop")}
+
+    @classmethod
+    def option_problem(cls, options: dict) -> str | None:
+        """Why the thresholds do not follow each other (the engine starts below ``soc_start`` and charges to
+        ``soc_stop``: a start at or above the stop would switch it every step), or None."""
+        start = options.get("soc_start", cls.soc_start)
+        stop = options.get("soc_stop", cls.soc_stop)
+        if not start < stop:
+            return f"soc_start ({start:g}) must be below soc_stop ({stop:g})"
+        return None
 
     def engine_on_at_start(self) -> bool:
         return False
