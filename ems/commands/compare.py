@@ -53,5 +53,7 @@ def _print_table(args, table, incomplete):
             gb, gd = r.get("gap_bound_pct"), r.get("gap_dp_pct")
             print(f"  {r['strategy']:<18s} {x:8.3f}   {'' if gb is None else f'{gb:+7.1f} %'}"
                   f"   {'' if gd is None else f'{gd:+7.1f} %'}")
+            if r.get("warning"):
+                print(f"  {'':<18s} WARNING: {r['warning']}")
     print(f"{len(table['duties'])} duties, {len(incomplete)} runs not completed"
           f"{': ' + ', '.join(incomplete) if incomplete else ''}; wrote {args.out}/report.md and report.html")

@@ -144,6 +144,12 @@ def own_bound(vehicle, result) -> dict:
 
 
 def _simulated(task, strategy, vehicle, result, **extra) -> dict:
+    """The row and the figures' series of a simulator run; a run whose energy balance does not close
+    (``ems.checks.balance_problem``) is a ValueError, so that it becomes a failed row (``run_task``)."""
+    from ems.checks import balance_problem
+    problem = balance_problem(result.summary())
+    if problem:
+        raise ValueError(problem)
     row = _run_row(strategy, vehicle, result)
     row.update(extra)
     if task.setup.own_bounds:
@@ -166,7 +172,11 @@ def _replayed(task, vehicle, duty, plan, optimiser_kg, **extra):
     from ems.optimal.plan_follower import PlanFollower, replay_report
     from sim.simulator import simulate
     result = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name=task.strategy), dt_s=task.setup.dt_s)
+    from ems.checks import replay_warning
     rep = replay_report(plan, result)
+    warning = replay_warning(plan.fuel_kg, rep["replay_error_pct"])
+    if warning:  # the optimiser's figure is not what the locomotive burns: said beside the row
+        extra["warning"] = warning
     out = _simulated(task, task.strategy, vehicle, result, optimiser_kg=optimiser_kg,
                      replay_error_pct=rep["replay_error_pct"], **extra)
     out["plan_soc"] = (np.arange(len(plan.soc)) * plan.dt_s, np.asarray(plan.soc))
