@@ -66,11 +66,11 @@ HORIZON_S = (1.0, 4 * 3600.0)
 REPEAT = (1, 100)            # rounds of a duty in a shift (100 of the shortest shipped duty: 80 h, over sim.limits)
 LOG_EVERY = (1, 1_000_000)   # log every N-th step: beyond a million steps nothing but the last row is logged
 WORKERS = (1, 256)           # processes: each holds a few hundred MB; more than 256 is a slip
-# the DP's grids: a SOC grid coarser than 51 points (a step of 1.8 pp of the hybrid 744's 90 % window, more
-# than a minute at full charging power) or fewer than 5 engine levels gives optima that mean nothing
-# (duty 5: 10.78 kg at 2 SOC points for a 4.39 kg optimum); the upper limits bound the DP's tables in memory
-# (points x levels x intervals)
-SOC_POINTS = (51, 5001)
+# the DP's grids, measured on duty 5 (hybrid 744, fuel at the start SOC; 601 points, 51 levels: 9.72 kg):
+# 301 SOC points 9.75 kg, 201 points 9.81 kg (+0.9 %), 101 points 12.41 kg (+28 %), 51 points 14.41 kg
+# (+48 %): below 201 points the optimum means nothing. 5 engine levels give 9.74 kg (+0.2 %), 11 levels
+# 9.72 kg. The upper limits bound the DP's tables in memory (points x levels x intervals).
+SOC_POINTS = (201, 5001)
 LEVELS = (5, 501)
 MIN_ON_OFF_S = (0.0, 3600.0)  # minimum engine on/off time: an hour at most (longer is minutes typed as seconds)
 START_COST_KG = (0.0, 1.0)    # fuel of an engine start: the simulator's is about 5 g; 1 kg is 200 starts

@@ -75,6 +75,10 @@ BASES = {"vehicle": VEHICLE, "engine": ENGINE, "map": MAP, "duty": DUTY, "trace"
 FOLDER = {"vehicle": "vehicles", "engine": "engines", "map": "maps", "duty": "duties", "trace": "duties"}
 SUFFIX = {"vehicle": ".toml", "engine": ".toml", "map": ".csv", "duty": ".toml", "trace": ".csv"}
 
+ENGINE_REF = 'file = "../../../cases/engines/cat_c15.toml"'
+# symbolic links written beside the bad files: a loop that a vehicle's engine.file names
+SYMLINKS = {"engines/via_loop_a.toml": "via_loop_b.toml", "engines/via_loop_b.toml": "via_loop_a.toml"}
+
 # (name, base, old text, new text (or bytes), field, expected substring)
 CASES_ = [
     # ---- vehicle files
@@ -195,6 +199,96 @@ CASES_ = [
     ("grade_unit_slip", "trace", "\n8,0.00,0.0,270", "\n8,0.00,150.0,270", "line 10.grade_permille",
      "got '150.0'"),
     ("empty", "trace", None, "", "file", "is empty"),
+    # ---- issue 19: magnitudes beyond physics, values that overflow after conversion, names and paths the OS
+    # cannot take, files that are not files, nesting beyond the parser, sizes beyond sim.limits
+    ("mass_overflows", "vehicle", "mass_t = 74 ", "mass_t = 1e306 ", "locomotive.mass_t", "got 1e+306"),
+    ("generator_speed_tiny", "vehicle", "rated_speed_rpm = 1500 ", "rated_speed_rpm = 1e-6 ",
+     "generator.rated_speed_rpm", "got 1e-06"),
+    ("bus_in_kV_slip", "vehicle", "nominal_V = 750 ", "nominal_V = 230000 ", "dc_bus.nominal_V", "got 230000"),
+    ("cells_beyond_any_pack", "vehicle", "cells_in_series = 326 ", "cells_in_series = 100000 ",
+     "battery.cells_in_series", "got 100000"),
+    ("pack_voltage_off_the_bus", "vehicle", "cells_in_series = 326 ", "cells_in_series = 1000 ",
+     "battery.cells_in_series", "gives a pack of 2300 V"),
+    ("name_with_nul", "vehicle", 'name = "hybrid744"', 'name = "hybrid\\u0000744"', "name",
+     "must not hold the control character '\\x00'"),
+    ("name_too_long", "vehicle", 'name = "hybrid744"', 'name = "' + "h" * 300 + '"', "name",
+     "at most 100 characters, got 300"),
+    ("description_too_long", "vehicle", 'description = "Class 744', 'description = "' + "d" * 30000 + 'Class 744',
+     "description", "at most 20000 characters"),
+    ("engine_file_with_nul", "vehicle", ENGINE_REF, 'file = "../engines/cat\\u0000c15.toml"', "engine.file",
+     "must not hold the control character '\\x00'"),
+    ("engine_file_name_too_long", "vehicle", ENGINE_REF, 'file = "../engines/' + "e" * 300 + '.toml"',
+     "engine.file", "longer than 255 bytes"),
+    ("engine_file_is_a_folder", "vehicle", ENGINE_REF, 'file = "../engines"', "engine.file",
+     "is not a file (a folder)"),
+    ("engine_file_symlink_loop", "vehicle", ENGINE_REF, 'file = "../engines/via_loop_a.toml"', "engine.file",
+     "is a loop of symbolic links"),
+    ("nested_too_deep", "vehicle", None, "x = " + "[" * 5000 + "]" * 5000 + "\n", "file", "nested too deeply"),
+    ("wheel_in_mm", "vehicle", "wheel_diameter_m = 1.0 ", "wheel_diameter_m = 1000 ", "traction_motor.wheel_diameter_m",
+     "got 1000"),
+    ("efficiency_in_percent", "vehicle", "rectifier_efficiency = 0.98 ", "rectifier_efficiency = 98 ",
+     "generator.rectifier_efficiency", "got 98"),
+    ("motor_count_absurd", "vehicle", "count = 4 ", "count = 400 ", "traction_motor.count", "got 400"),
+    ("max_speed_crawl", "vehicle", "max_speed_kmh = 80 ", "max_speed_kmh = 1e-6 ", "locomotive.max_speed_kmh",
+     "got 1e-06"),
+    ("acceleration_tiny", "vehicle", "max_acceleration_mps2 = 0.5 ", "max_acceleration_mps2 = 1e-9 ",
+     "locomotive.max_acceleration_mps2", "got 1e-09"),
+    ("ramp_tiny", "vehicle", "ramp_up_kW_per_s = 100 ", "ramp_up_kW_per_s = 1e-9 ", "engine.ramp_up_kW_per_s",
+     "got 1e-09"),
+    ("resistance_overflows", "vehicle", "[2.5, 0.0, 0.0006]", "[2.5e300, 0.0, 0.0006]",
+     "locomotive.resistance_N_per_kN[0]", "got 2.5e+300"),
+    ("cell_voltage_in_mV", "vehicle", "cell_nominal_V = 2.3 ", "cell_nominal_V = 2300 ", "battery.cell_nominal_V",
+     "got 2300"),
+    ("cell_capacity_overflows", "vehicle", "cell_capacity_Ah = 23 ", "cell_capacity_Ah = 1e308 ",
+     "battery.cell_capacity_Ah", "got 1e+308"),
+    ("reservoir_in_Pa", "vehicle", "compressor_off_bar = 10.0", "compressor_off_bar = 1000000.0",
+     "auxiliaries.compressor_off_bar", "got 1000000.0"),
+    ("vehicle_not_utf8_in_a_comment", "vehicle", b"# paper: 750 V DC bus", b"# paper: 750 V DC bus \xff\xfe",
+     "file", "byte 0xff on line 6"),
+    ("friction_all_zero", "engine",
+     "fmep_const_bar = 0.25\nfmep_per_peak_pressure = 0.005\nfmep_per_piston_speed_bar_s_per_m = 0.09\n"
+     "fmep_per_piston_speed2_bar_s2_per_m2 = 0.0009",
+     "fmep_const_bar = 0.0\nfmep_per_peak_pressure = 0.0\nfmep_per_piston_speed_bar_s_per_m = 0.0\n"
+     "fmep_per_piston_speed2_bar_s2_per_m2 = 0.0", "friction", "gives no friction at idle speed"),
+    ("friction_in_Pa", "engine", "fmep_const_bar = 0.25", "fmep_const_bar = 25000.0", "friction.fmep_const_bar",
+     "got 25000.0"),
+    ("idle_fuel_absurd", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 1e9 ", "idle_fuel_lph",
+     "got 1000000000.0"),
+    ("idle_fuel_above_the_map", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 20.0 ", "idle_fuel_lph",
+     "must be below 90 % of the fuel map's fuel at idle speed"),
+    ("bore_in_m", "engine", "bore_mm = 137 ", "bore_mm = 0.137 ", "bore_mm", "got 0.137"),
+    ("cylinders_absurd", "engine", "cylinders = 6 ", "cylinders = 1000 ", "cylinders", "got 1000"),
+    ("rated_speed_overflows", "engine", "rated_speed_rpm = 2100 ", "rated_speed_rpm = 1e300 ", "rated_speed_rpm",
+     "got 1e+300"),
+    ("mass_overflows", "engine", "mass_kg = 2178 ", "mass_kg = 1e306 ", "mass_kg", "got 1e+306"),
+    ("name_with_nul", "engine", 'name = "CAT C15 403 kW"', 'name = "CAT\\u0000C15"', "name",
+     "must not hold the control character '\\x00'"),
+    ("map_file_is_a_folder", "engine", 'file = "../../../cases/maps/cat_c15_bsfc_map.csv"', 'file = "../maps"',
+     "fuel_map.file", "is not a file (a folder)"),
+    ("nested_too_deep", "engine", None, "x = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n", "file",
+     "nested too deeply"),
+    ("not_utf8", "engine", b"paper Table I", b"paper \xc3\x28 Table I", "file", "byte 0xc3 on line"),
+    ("not_utf8", "map", b"NaN = above max torque", b"NaN = above \x80 max torque", "file", "byte 0x80 on line 2"),
+    ("dwell_absurd", "duty", "dwell_s = 300.0", "dwell_s = 1e12", "move[1].dwell_s", "got 1000000000000.0"),
+    ("stop_at_1e9_m", "duty", "to_m = 500.0", "to_m = 1e9", "move[0].to_m", "got 1000000000.0"),
+    ("move_crawls_for_years", "duty", "max_speed_kmh = 5.0", "max_speed_kmh = 1e-6", "move[1]",
+     "takes at least"),
+    ("track_speed_limit_absurd", "duty", "[300.0, 25.0]]", "[300.0, 300.0]]", "track.speed_limit[1][1]",
+     "got 300.0"),
+    ("grade_position_absurd", "duty", "[400.0, 1.5]]", "[4e9, 1.5]]", "track.grade[1][0]", "got 4000000000.0"),
+    ("hauled_mass_absurd", "duty", "hauled_t = 270.0", "hauled_t = 1e9", "move[2].hauled_t", "got 1000000000.0"),
+    ("name_with_nul", "duty", 'name = "short"', 'name = "sh\\u0000ort"', "name",
+     "must not hold the control character '\\x00'"),
+    ("name_too_long", "duty", 'name = "short"', 'name = "' + "s" * 300 + '"', "name", "at most 100 characters"),
+    ("title_with_line_break", "duty", 'title = "Three moves on a yard track"', 'title = "Three moves\\non a yard"',
+     "title", "must not hold the control character '\\n'"),
+    ("nested_too_deep", "duty", None, 'name = "deep"\nx = ' + "[" * 5000 + "]" * 5000 + "\n", "file",
+     "nested too deeply"),
+    ("not_utf8", "duty", b"light engine", b"light \xe9ngine", "file", "byte 0xe9 on line"),
+    ("time_absurd", "trace", "\n9,0.00,0.0,270", "\n1e9,0.00,0.0,270", "line 11.time_s", "got '1e9'"),
+    ("speed_absurd", "trace", "\n4,3.78,", "\n4,1000,", "line 6.speed_kmh", "got '1000'"),
+    ("mass_absurd", "trace", "\n6,2.52,0.0,270", "\n6,2.52,0.0,1e9", "line 8.mass_t", "got '1e9'"),
+    ("not_utf8", "trace", b"\n7,1.26,0.0,270", b"\n7,1.26,0.0,27\xa00", "file", "byte 0xa0 on line 9"),
 ]
 
 
@@ -210,6 +304,9 @@ def main():
     for base, text in BASES.items():
         (HERE / FOLDER[base]).mkdir(exist_ok=True)
         (HERE / FOLDER[base] / f"valid{SUFFIX[base]}").write_text(text)
+    for link, target in SYMLINKS.items():
+        (HERE / link).unlink(missing_ok=True)
+        (HERE / link).symlink_to(target)
     for name, base, old, new, field, expect in CASES_:
         text = BASES[base]
         if old is None:
