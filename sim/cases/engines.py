@@ -21,6 +21,7 @@ model would read the map above its last row (no overspeed band is modelled).
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import NamedTuple
 
@@ -139,15 +140,21 @@ def _map_records(path):
 def _torque_axis(path, n0, header):
     """The header's torques [N m]: finite, positive, strictly increasing."""
     if header[:2] != ["rpm", "maxtrq_Nm"] or len(header) < 4:
-        raise CaseError(path, f"line {n0}", "the header must be rpm,maxtrq_Nm,<at least 2 torques [N m]>, "
-                                            f"got {show(','.join(header))}")
+        # a map path may name any file, and an error must not print its contents: the first two fields are
+        # echoed only where they look like column names (a misspelt header), never another kind of line
+        names = header[:2]
+        if all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,31}", h) for h in names):
+            got = f"got {','.join(names)}{',...' if len(header) > 2 else ''}"
+        else:
+            got = f"got a line of {len(header)} comma-separated fields that is not one"
+        raise CaseError(path, f"line {n0}", f"the header must be rpm,maxtrq_Nm,<at least 2 torques [N m]>, {got}")
     torque = []
-    for h in header[2:]:
-        where = f"line {n0}.torque {h!r}"
+    for i, h in enumerate(header[2:], start=3):
         try:
             t = parse_number(h)
         except ValueError:
-            raise CaseError(path, where, f"must be a torque [N m], got {h!r}") from None
+            raise CaseError(path, f"line {n0}.field {i}", "must be a torque [N m], got a non-number") from None
+        where = f"line {n0}.torque {h!r}"
         if not (math.isfinite(t) and t > 0):
             raise CaseError(path, where, "must be a finite torque > 0 N m (the zero-torque column is made "
                                          f"from the idle fuel), got {h!r}")

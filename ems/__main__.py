@@ -1,0 +1,6 @@
+"""``python -m ems``: the command line (``ems.cli``)."""
+import sys
+
+from ems.cli import main
+
+sys.exit(main())
