@@ -90,7 +90,7 @@ def option_ranges(name: str, vehicle) -> dict:
         module, cls = s.controller.split(":")
         return getattr(importlib.import_module(module), cls).option_ranges(vehicle)
     if s.family == "mpc":
-        from ems.mpc.controller import option_ranges as mpc_ranges
+        from ems.mpc.options import option_ranges as mpc_ranges
         return mpc_ranges(vehicle)
     return {}
 
