@@ -98,7 +98,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ems.mpc.options import option_ranges  # noqa: F401  (the MPC's options, checked by the command line)
 from ems.mpc.preview import DemandPreview, PreviewClock
 from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
 from ems.mpc.setpoints import (
