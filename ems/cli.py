@@ -128,6 +128,8 @@ def _reproduce_parser(sub):
     r.add_argument("--dt", type=plant_dt, default=0.1, help="time step [s] (default 0.1)")
     r.add_argument("--workers", type=workers, default=None, help="processes (default: all cores)")
     r.add_argument("--json", action="store_true", help="print the whole table as one JSON object")
+    r.add_argument("--no-sensitivity", action="store_true",
+                   help="skip the rows that run the study again with each modelling choice replaced")
 
 
 def _sweep_parser(sub):

@@ -52,12 +52,13 @@ def test_json_means_are_the_means_of_the_runs(study):
 
 
 def test_parallel_runs_equal_a_run_in_this_process(study, hybrid744):
-    """Savings are reproducible: the worker processes' duty-5 fuel equals, bit for bit, a fresh run here."""
+    """Savings are reproducible: the worker processes' duty-5 fuel equals, bit for bit, a fresh run here with
+    the study's options (``table["options"]``: the paper's readings)."""
     _, table, _ = study
     d5 = {r["variant"]: r for r in table["runs"] if r["duty"] == "duty5"}
     duty = load_duty(CASES / "duties" / "duty5.toml")
     for v in ("diesel-preferred", "battery-preferred"):
-        s = simulate(hybrid744, duty, make_controller(v, hybrid744)).summary()
+        s = simulate(hybrid744, duty, make_controller(v, hybrid744, **table["options"][v])).summary()
         assert s["fuel_kg"] == d5[v]["fuel_kg"]
     loco = load_vehicle(CASES / "vehicles" / "loco744.toml")
     assert simulate(loco, duty, make_controller("conventional", loco)).summary()["fuel_kg"] == \
@@ -88,3 +89,21 @@ def test_reproduce_with_a_missing_case_folder_is_one_line(tmp_path, capsys):
     assert main(["reproduce", "--cases", str(tmp_path / "nope"), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--cases" in err
+
+
+def test_sensitivity_rows_are_the_study_run_again_with_one_choice_replaced(study, hybrid744):
+    """Each modelling choice has a computed row (``ems.studies.choices``), every run of it completed; its
+    change is its mean minus the study's. The charging-power row, checked by hand on duty 5: the
+    battery-preferred run at the best point (the tool's default) is the row's, and charging at the largest
+    power burns more (a kWh there costs more fuel than at the best point), so undoing it raises the saving."""
+    _, table, _ = study
+    rows = {r["choice"]: r for r in table["sensitivity"]}
+    assert set(rows) >= {"cooldown_alike", "cooldown_sourced", "charge_max_power"}
+    for r in rows.values():
+        assert r["completed"]
+        for v in ("diesel-preferred", "battery-preferred"):
+            assert r["change_pp"][v] == pytest.approx(r["mean_saving_pct"][v] - table["mean_saving_pct"][v], abs=1e-9)
+    assert rows["charge_max_power"]["change_pp"]["battery-preferred"] > 0.0
+    # the paper's literal ending (hybrids stop when charged) gives the hybrids the 744's cool-down for free
+    assert rows["cooldown_alike"]["change_pp"]["diesel-preferred"] > 0.0
+    assert rows["cooldown_alike"]["change_pp"]["battery-preferred"] > 0.0

@@ -28,8 +28,9 @@ def _switches(series):
 def test_battery_preferred_starts_below_50_and_stops_at_95(hybrid744, duty5):
     """Starting at 52 % SOC the battery alone runs the duty until SOC falls below 50 %: the engine starts
     in the step after SOC first reads below 50 % and stops once SOC is back at 95 % (the charge cap lands
-    SOC on 95 % within one step's rounding, hence 1e-3)."""
-    r = simulate(_with_soc0(hybrid744, 0.52), duty5, make_controller("battery-preferred", hybrid744))
+    SOC on 95 % within one step's rounding, hence 1e-3). The thresholds alone: without the cool-down after
+    a charge (``cooldown_s`` = 0; the cool-down is ``tests/test_cooldown.py``'s)."""
+    r = simulate(_with_soc0(hybrid744, 0.52), duty5, make_controller("battery-preferred", hybrid744, cooldown_s=0.0))
     s = r.series
     soc = s["soc"]
     ons, offs = _switches(s)

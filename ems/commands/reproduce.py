@@ -13,13 +13,18 @@ def cmd_reproduce(args):
     if not (cases / "vehicles").is_dir() or not (cases / "duties").is_dir():
         raise UsageError(f"--cases: {cases} has no vehicles/ and duties/ folders")
     check_out(args.out)         # before the 24 runs: a folder that cannot be written is one line now
-    table = reproduce(cases, Path(args.out), dt_s=args.dt, workers=args.workers)
+    table = reproduce(cases, Path(args.out), dt_s=args.dt, workers=args.workers,
+                      sensitivity=not args.no_sensitivity)
     if args.json:
         print(dumps(table))
     else:
         for c in table["paper"]:
             aim = "" if c["within_aim"] is None else ("  (within 5 pp)" if c["within_aim"] else "  (NOT within 5 pp)")
             print(f"{c['what']:<42s} ours {c['ours']:6.1f}  paper {c['paper']:6.1f}{aim}")
+        for r in table["sensitivity"]:
+            ch = r["change_pp"]
+            print(f"  without {r['choice']:<18s} diesel-preferred {ch['diesel-preferred']:+5.1f} pp, "
+                  f"battery-preferred {ch['battery-preferred']:+5.1f} pp  ({r['instead']})")
         bad = [f"{r['duty']}/{r['variant']}" for r in table["runs"] if not r["completed"]]
         print(f"{len(table['runs'])} runs, {len(bad)} not completed{': ' + ', '.join(bad) if bad else ''}; "
               f"wrote {args.out}/report.md")

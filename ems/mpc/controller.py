@@ -204,7 +204,9 @@ class Mpc:
         ramp = vehicle.engine.ramp_up_Wps
         self._in_lead = left < self.model.p_max_W / ramp + opts.control_dt_s
         self._p_trac_rated_W = vehicle.motor.count * vehicle.motor.rated_power_W
-        self.fallback_rule = BatteryPreferred.for_vehicle(vehicle, min_on_s=opts.min_on_s, soc_end=self.soc_end)
+        # the fallback stops its engine as the MPC does: no cool-down (``ems.rules.cooldown``)
+        self.fallback_rule = BatteryPreferred.for_vehicle(vehicle, min_on_s=opts.min_on_s, soc_end=self.soc_end,
+                                                          cooldown_s=0.0)
         self.log = MpcLog()
         self._warm = None
         self._commit_until = -math.inf

@@ -21,7 +21,7 @@ from sim.control import NO_CAP_W, Decision, register_decision
 from sim.numba_cache import cached_njit
 
 SP_ON, SP_REQUEST, SP_FINISHED, SP_SOC_CAP, SP_FALLBACK, SP_TRAC_CAP, SP_TRIM, SP_RULE_STATE = range(8)
-N_SP = SP_RULE_STATE + 2  # the battery-preferred rule's state has two entries
+N_SP = SP_RULE_STATE + 4  # the battery-preferred rule's state has four entries (``ems.rules.hybrid``)
 
 
 class MpcParams(NamedTuple):

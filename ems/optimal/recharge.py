@@ -103,13 +103,16 @@ NO_CORRECTION = Recharge(0.0, 0.0, math.nan, math.nan, math.nan)
 
 def after_run(result) -> Recharge:
     """The recharge that brings a simulated run (``sim.results.Result``) back to its start SOC, continued
-    from the run's end state with the run's duty and plant step; ``NO_CORRECTION`` without a battery."""
+    from the run's end state with the run's duty and plant step; ``NO_CORRECTION`` without a battery. A rule's
+    recharge ends with the rule's own cool-down (``cooldown_s``, ``ems.rules.cooldown``), as its run does, so
+    that a rule cannot rank better by leaving its recharge, and the cool-down after it, to the correction;
+    the MPC and the plans, whose runs have no cool-down, recharge without one."""
     vehicle = result.vehicle
     if not vehicle.battery.present:
         return NO_CORRECTION
     st = _standing(np.array(result.state, dtype=np.float64))
     return _price(vehicle, st, result.duty.arrays, np.array(result.arrivals, dtype=np.float64), result.dt_s,
-                  float(st[S_SOC]))
+                  float(st[S_SOC]), cooldown_s=float(getattr(result.controller, "cooldown_s", 0.0)))
 
 
 def at_soc(vehicle, soc_end: float, *, engine_on: bool = False, dt_s: float = DT_S) -> Recharge:
@@ -153,7 +156,7 @@ def marginal_rate(vehicle, target: float, dt_s: float = DT_S) -> tuple[float, fl
     return (f2 - f1) / (e2 - e1), (t2 - t1) / (e2 - e1)
 
 
-def _price(vehicle, st, duty_arrays, arrivals, dt_s, soc_end) -> Recharge:
+def _price(vehicle, st, duty_arrays, arrivals, dt_s, soc_end, cooldown_s: float = 0.0) -> Recharge:
     """The price of ending at ``soc_end``: a deficit is recharged from the state ``st`` (``_hold``) and what the
     recharge leaves within the rule's threshold of the start SOC is priced at the marginal rate; a surplus is
     credited at the marginal rate (module docstring)."""
@@ -162,15 +165,17 @@ def _price(vehicle, st, duty_arrays, arrivals, dt_s, soc_end) -> Recharge:
     kg_per_J, s_per_J = marginal_rate(vehicle, target, dt_s)
     fuel, duration, soc = 0.0, 0.0, soc_end
     if soc_end < target - SOC_TOL:   # the rule would not start the engine for less
-        fuel, duration, soc = _hold(vehicle, st, duty_arrays, arrivals, target, dt_s)
+        fuel, duration, soc = _hold(vehicle, st, duty_arrays, arrivals, target, dt_s, cooldown_s)
     rest_J = (target - soc) * bat.capacity_J       # > 0: left below the target; < 0: a surplus
     return Recharge(fuel + rest_J * kg_per_J, duration + rest_J * s_per_J, soc_end, target, kg_per_J * 3.6e6)
 
 
-def _hold(vehicle, st, duty_arrays, arrivals, target, dt_s):
-    """Run the battery-preferred rule's after-duty charge to ``target`` from the state ``st`` (changed in
-    place) in the simulator's compiled segment: (fuel [kg], duration [s], SOC reached [-])."""
-    rule = BatteryPreferred.for_vehicle(vehicle, soc_start=0.0, soc_stop=target, soc_end=target)
+def _hold(vehicle, st, duty_arrays, arrivals, target, dt_s, cooldown_s: float = 0.0):
+    """Run the battery-preferred rule's after-duty charge to ``target`` and its cool-down ``cooldown_s`` from
+    the state ``st`` (changed in place) in the simulator's compiled segment: (fuel [kg], duration [s], SOC
+    reached [-])."""
+    rule = BatteryPreferred.for_vehicle(vehicle, soc_start=0.0, soc_stop=target, soc_end=target,
+                                        cooldown_s=cooldown_s)
     cs, cp, plant = np.array(rule.initial_state(), dtype=np.float64), rule.parameters(), plant_of(vehicle)
     fuel0, t0 = st[S_FUEL_KG], st[S_T]
     acc, log = np.zeros(N_ENERGY), np.empty((4, N_CHANNELS))

@@ -1,9 +1,10 @@
 """The diesel 744's rule (paper section V.B): load following with idle shutdown.
 
 The generator set follows the bus demand (traction plus aux), ramped by the engine controller. The
-engine idles for ``idle_shutdown_s`` (15 min, paper section V.B) after every stop and after the end of
-the duty, then stops; it restarts when traction is asked for. The run ends when the engine has stopped
-after the end of the duty, so that the final 15 minutes of idling are in the fuel (the reported duty
+engine idles for ``idle_shutdown_s`` (15 min, paper section V.B) after every stop in the duty and for
+``cooldown_s`` after the end of the duty (the cool-down of every engine, ``ems.rules.cooldown``: 15 min by
+default, as the paper), then stops; it restarts when traction is asked for. The run ends when the engine
+has stopped after the end of the duty, so that the final idling is in the fuel (the reported duty
 duration ends with the duty, see ``sim.results``).
 """
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ems.rules.cooldown import COOLDOWN_RANGE, COOLDOWN_S
 from sim.control import NO_CAP_W, Decision, register_decision
 from sim.driver import STANDING
 from sim.numba_cache import cached_njit
@@ -21,12 +23,14 @@ T_QUIET, DUTY_END_SEEN = range(2)  # the rule's state: time since traction was l
 
 
 class ConventionalParams(NamedTuple):
-    idle_shutdown_s: float
+    idle_shutdown_s: float   # the start-stop rule: the engine stops after standing this long in the duty
+    cooldown_s: float        # and idles this long after the duty's end
 
 
 @cached_njit()
 def conventional_decide(p, cs, obs):
-    """Load following; the engine stops after ``p.idle_shutdown_s`` without traction demand."""
+    """Load following; the engine stops after ``p.idle_shutdown_s`` without traction demand in the duty, and
+    ``p.cooldown_s`` after the duty's end."""
     traction_wanted = obs.mode != STANDING and not obs.duty_done
     on = obs.engine_on
     if obs.duty_done and cs[DUTY_END_SEEN] == 0.0:
@@ -37,7 +41,7 @@ def conventional_decide(p, cs, obs):
         on = True
     else:
         cs[T_QUIET] += obs.dt_s
-        if cs[T_QUIET] >= p.idle_shutdown_s:
+        if cs[T_QUIET] >= (p.cooldown_s if obs.duty_done else p.idle_shutdown_s):
             on = False
     finished = obs.duty_done and not on
     return Decision(on, max(obs.p_need_W, 0.0), NO_CAP_W, NO_CAP_W, finished)
@@ -50,10 +54,11 @@ register_decision(ConventionalParams, conventional_decide)
 class Conventional:
     """Diesel 744: load following with 15-minute idle shutdown."""
     idle_shutdown_s: float = 900.0  # paper, section V.B
+    cooldown_s: float = COOLDOWN_S  # the same cool-down as every engine's (``ems.rules.cooldown``)
     name: str = "conventional"
 
     def parameters(self) -> ConventionalParams:
-        return ConventionalParams(float(self.idle_shutdown_s))
+        return ConventionalParams(float(self.idle_shutdown_s), float(self.cooldown_s))
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(2)
@@ -68,7 +73,7 @@ class Conventional:
     @classmethod
     def option_ranges(cls, vehicle) -> dict:
         """Each option's range (lo, hi, unit, why), checked by the command line before the run."""
-        return {"idle_shutdown_s": IDLE_SHUTDOWN_RANGE}
+        return {"idle_shutdown_s": IDLE_SHUTDOWN_RANGE, "cooldown_s": COOLDOWN_RANGE}
 
 
 # a day at most: a longer idle before shutdown is a slip (minutes typed as seconds, or hours as minutes)

@@ -12,14 +12,20 @@ the battery at its best point (least fuel per DC kWh, ``sim.components.genset``)
 95 % SOC. The engine follows the diesel's start-stop rule (it stops after 15 min standing, not while it
 still charges, and restarts on traction demand); our reading: the paper gives the 15 min as protection
 of the engine, which holds for the smaller engine too. After the duty the engine charges the battery to
-95 % at its best point and the run ends there; that charging is in fuel and duration (``after_duty_s``).
+95 % at its best point; that charging is in fuel and duration (``after_duty_s``).
 
 ``battery-preferred``: the engine is off while SOC stays above 50 %; below, it starts and charges at its
-best point until SOC is back at 95 %, then stops. After the duty it charges to 95 % the same way and
-the run ends once SOC is there. The engine is off when the duty starts.
+best point until SOC is back at 95 %. After the duty it charges to 95 % the same way. The engine is off
+when the duty starts.
 
-Options common to both: the thresholds, the charging power (default: the best point), an optional
-minimum on-time (default 0, as in the paper). Engine starts are counted by the simulator.
+Both: after the duty's end, and after every charge, a running engine idles unloaded for ``cooldown_s``
+before it stops (the cool-down of every engine, ``ems.rules.cooldown``: the paper's 15 minutes by
+default); the run ends when the engine has stopped after the duty. A charge that begins again during the
+cool-down ends it.
+
+Options common to both: the thresholds, the charging power (default: the best point; the paper's
+"maximum power" is ``p_charge_W`` = the generator set's largest DC power), an optional minimum on-time
+(default 0, as in the paper), the cool-down. Engine starts are counted by the simulator.
 """
 from __future__ import annotations
 
@@ -29,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ems.rules.charging import charge_cap_W, charging_request_W
+from ems.rules.cooldown import COOLDOWN_RANGE, COOLDOWN_S, cooling_request_W
 from sim.components.genset import best_charging_power_W, max_dc_power_W
 from sim.control import NO_CAP_W, Decision, register_decision
 from sim.driver import STANDING
@@ -45,6 +52,7 @@ class DieselPreferredParams(NamedTuple):
     soc_stop: float          # charging stops here
     soc_end: float           # the run ends once SOC is back here
     min_on_s: float          # minimum engine on-time
+    cooldown_s: float        # the engine idles this long after its last charge before it stops
     idle_shutdown_s: float   # the engine stops after standing this long
 
 
@@ -55,11 +63,15 @@ class BatteryPreferredParams(NamedTuple):
     soc_stop: float
     soc_end: float
     min_on_s: float
+    cooldown_s: float
     soc_start: float         # the engine starts below this SOC
 
 
-T_STANDING, T_ON = range(2)   # diesel-preferred state: time standing [s], time since the engine started [s]
-CHARGING = 0                  # battery-preferred state: charging (1/0), and T_ON
+# the rules' state: time standing (diesel-preferred) or charging 1/0 (battery-preferred); time since the engine
+# started [s]; time since it last charged, moved or saw the duty end [s]; the duty's end: 0 not yet, 1 seen, 2
+# and the after-duty charge done
+T_STANDING, T_ON, T_COOL, END_SEEN = range(4)
+CHARGING = 0
 
 
 @dataclass(frozen=True)
@@ -71,12 +83,13 @@ class _Hybrid:
     soc_stop: float = 0.95           # charging stops here (paper)
     soc_end: float = 0.95            # the run ends once SOC is back here (paper)
     min_on_s: float = 0.0            # minimum engine on-time (paper: none)
+    cooldown_s: float = COOLDOWN_S   # idling after the last charge before the engine stops (module docstring)
 
     def engine_on_at_start(self) -> bool:
         return True
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(2)
+        return np.zeros(4)
 
     @classmethod
     def for_vehicle(cls, vehicle, **options):
@@ -96,7 +109,7 @@ class _Hybrid:
         bat = vehicle.battery
         window = (bat.soc_min, bat.soc_max, "", "the battery's SOC window")
         p_max = max_dc_power_W(vehicle.engine, vehicle.generator) if bat.present else 0.0
-        return {"soc_stop": window, "soc_end": window, "min_on_s": MIN_ON_RANGE,
+        return {"soc_stop": window, "soc_end": window, "min_on_s": MIN_ON_RANGE, "cooldown_s": COOLDOWN_RANGE,
                 "p_charge_W": (0.05 * p_max, p_max, "W", "5-100 % of the generator set's largest DC power")}
 
 
@@ -110,21 +123,34 @@ def diesel_preferred_decide(p, cs, obs):
     was_on = obs.engine_on
     cap = min(charge_cap_W(soc, p.soc_stop, p.capacity_J, dt), obs.p_ch_max_W)
     cs[T_ON] = cs[T_ON] + dt if was_on else 0.0
+    cs[T_COOL] = cs[T_COOL] + dt if was_on else 0.0
+    if obs.duty_done and cs[END_SEEN] == 0.0:
+        cs[END_SEEN] = 1.0     # the end of the duty: a running engine cools down from here (or from its charge)
+        cs[T_COOL] = 0.0
     if obs.duty_done:
         target_cap = charge_cap_W(soc, p.soc_end, p.capacity_J, dt)
-        charge = soc < p.soc_end - SOC_TOL
-        on = charge or (was_on and cs[T_ON] < p.min_on_s)
+        charge = cs[END_SEEN] == 1.0 and soc < p.soc_end - SOC_TOL
+        if charge:
+            cs[T_COOL] = 0.0
+        else:
+            cs[END_SEEN] = 2.0   # charged after the duty: only the cool-down is left (no charge for its drift)
+        cooling = was_on and not charge and cs[T_COOL] < p.cooldown_s
+        on = charge or cooling or (was_on and cs[T_ON] < p.min_on_s)
         req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, min(target_cap, obs.p_ch_max_W),
-                                 obs.p_dis_max_W) if on else 0.0
+                                 obs.p_dis_max_W) if charge else cooling_request_W(p_need, obs.p_trac_W, p.p_max_W)
         return Decision(on, req, target_cap, NO_CAP_W, not on)
     if obs.mode == STANDING:
         cs[T_STANDING] += dt
         charge = soc < p.soc_stop - SOC_TOL
-        on = was_on and (charge or cs[T_STANDING] < p.idle_shutdown_s or cs[T_ON] < p.min_on_s)
+        if charge:
+            cs[T_COOL] = 0.0
+        on = was_on and (charge or cs[T_STANDING] < p.idle_shutdown_s or cs[T_COOL] < p.cooldown_s
+                         or cs[T_ON] < p.min_on_s)
         req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if charge \
             else min(max(p_need, 0.0), p.p_max_W)
         return Decision(on, req, cap, NO_CAP_W, False)
     cs[T_STANDING] = 0.0
+    cs[T_COOL] = 0.0
     # moving: follow the demand; in braking the demand is negative, so the battery takes the recuperation
     return Decision(True, min(max(p_need, 0.0), p.p_max_W), cap, NO_CAP_W, False)
 
@@ -139,14 +165,27 @@ def battery_preferred_decide(p, cs, obs):
     was_on = obs.engine_on
     done = obs.duty_done
     cs[T_ON] = cs[T_ON] + dt if was_on else 0.0
+    cs[T_COOL] = cs[T_COOL] + dt if was_on else 0.0
+    if done and cs[END_SEEN] == 0.0:
+        cs[END_SEEN] = 1.0
+        cs[T_COOL] = 0.0
     stop = p.soc_end if done else p.soc_stop
-    if soc < p.soc_start or (done and soc < p.soc_end - SOC_TOL):
+    if done and cs[END_SEEN] == 1.0 and soc >= p.soc_end - SOC_TOL:
+        cs[END_SEEN] = 2.0       # charged after the duty: only the cool-down is left (no charge for its drift)
+    if soc < p.soc_start or (done and cs[END_SEEN] == 1.0 and soc < p.soc_end - SOC_TOL):
         cs[CHARGING] = 1.0
     elif soc >= stop - SOC_TOL:
         cs[CHARGING] = 0.0
-    on = cs[CHARGING] != 0.0 or (was_on and cs[T_ON] < p.min_on_s)
+    charging = cs[CHARGING] != 0.0
+    if charging:
+        cs[T_COOL] = 0.0
+    cooling = was_on and not charging and cs[T_COOL] < p.cooldown_s   # idling unloaded after a charge
+    on = charging or cooling or (was_on and cs[T_ON] < p.min_on_s)
     cap = min(charge_cap_W(soc, stop, p.capacity_J, dt), obs.p_ch_max_W)
-    req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if on else 0.0
+    if cooling:
+        req = cooling_request_W(p_need, obs.p_trac_W, p.p_max_W)
+    else:
+        req = charging_request_W(p.p_charge_W, p.p_max_W, p_need, cap, obs.p_dis_max_W) if on else 0.0
     return Decision(on, req, cap, NO_CAP_W, done and not on)
 
 

@@ -33,6 +33,7 @@ class Job:
     dt_s: float = 0.1
     options: dict = field(default_factory=dict)   # strategy options
     keep_series: bool = False
+    edit: str = ""                # a case edit applied to the loaded vehicle and duty (``ems.studies.choices``)
 
 
 def run_job(job: Job) -> dict:
@@ -44,6 +45,9 @@ def run_job(job: Job) -> dict:
 
     vehicle = load_vehicle(job.vehicle)
     duty = load_duty(job.duty)
+    if job.edit:
+        from ems.studies.choices import edit_cases
+        vehicle, duty = edit_cases(job.edit, vehicle, duty)
     result = simulate(vehicle, duty, make_controller(job.strategy, vehicle, **job.options), dt_s=job.dt_s)
     return {"job": job, "summary": result.summary(), "series": dict(result.series) if job.keep_series else None}
 

@@ -33,11 +33,16 @@ COLUMNS = ("duty", "variant", "vehicle", "completed", "fuel_l", "fuel_kg", "dura
            "recuperated_kWh", "aux_kWh", "time_lost_s", "energy_balance_rel")
 
 
-def jobs_for(cases: Path, dt_s: float) -> list[Job]:
+def jobs_for(cases: Path, dt_s: float, options: dict | None = None, *, variants=None, edit: str = "",
+             keep_series: bool = True) -> list[Job]:
+    """The study's runs: every duty with each variant (``variants``: a subset), each with its ``options``
+    (variant -> strategy options) and case ``edit``; the detail duty keeps its series (``keep_series``)."""
     duties = sorted((cases / "duties").glob("duty[0-9]*.toml"), key=lambda p: int(p.stem[4:]))
+    options = options or {}
     return [Job(str(cases / "vehicles" / f"{vehicle}.toml"), str(duty), variant, dt_s,
-                keep_series=duty.stem == DETAIL_DUTY)
-            for duty in duties for variant, vehicle in VARIANTS]
+                options=dict(options.get(variant, {})), keep_series=keep_series and duty.stem == DETAIL_DUTY,
+                edit=edit)
+            for duty in duties for variant, vehicle in VARIANTS if variants is None or variant in variants]
 
 
 def _row(summary: dict, variant: str, base_kg: float) -> dict:
@@ -112,10 +117,11 @@ def compare_with_paper(runs: list[dict], mean: dict, by: dict) -> list[dict]:
     bp_energy = _savings_per_duty(runs, "battery-preferred")
     rows.append(_cmp("mean fuel saving, battery-preferred [%]", mean["battery-preferred"],
                      PAPER["mean_saving_pct"]["battery-preferred"], AIM_PP,
-                     f"Per duty: {bp_energy}. Battery-preferred fuel is the recharge at the best point; on duty 5 "
-                     f"the battery gives {bp['aux_kWh']:.0f} kWh of aux (24 V grid, blowers, compressor; estimates) "
-                     f"besides the traction, which the recharge must replace: our aux while the engine is off, "
-                     f"not published in the paper, is the largest uncertain term."))
+                     f"Per duty: {bp_energy}. Battery-preferred fuel is the recharge at maximum power and the "
+                     f"cool-down after it; on duty 5 the battery gives {bp['aux_kWh']:.0f} kWh of aux (24 V grid, "
+                     f"blowers, compressor; estimates) besides the traction, which the recharge must replace: our "
+                     f"aux while the engine is off, not published in the paper, is the largest uncertain term. "
+                     f"The rows below show what each reading and model moves."))
     return rows
 
 
@@ -211,8 +217,37 @@ def _report_md(table, setup, figures) -> str:
     for c in table["paper"]:
         w = "-" if c["within_aim"] is None else ("yes" if c["within_aim"] else "**no**")
         lines.append(f"| {c['what']} | {c['ours']:.1f} | {c['paper']:.1f} | {c['difference']:+.1f} | {w} | {c['why']} |")
+    lines += sensitivity_md(table)
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
     return "\n".join(lines)
+
+
+FIELD = (("Toshiba HD300 hybrid shunter (JR Freight), reported fuel saving", 36.0),
+         ("Alstom hybrid shunting locomotives (H3 / Prima H4), reported fuel saving", 40.0))
+
+
+def sensitivity_md(table) -> list[str]:
+    """The report's section on what sets the residual: a row per modelling choice (computed), our means
+    beside the paper's, and field results of real hybrid shunters."""
+    mean = table["mean_saving_pct"]
+    lines = ["", "## What sets the savings: one row per modelling choice", "",
+             ("Each row runs the study again with one choice replaced and shows how the mean savings move "
+              "(`ems/studies/choices.py`; computed by this command, not typed in)."), "",
+             "| choice | the study | the row instead | diesel-preferred % (change pp) | battery-preferred % (change pp) "
+             "| duty 5 diesel-preferred % (change pp) |", "|---|---|---|---:|---:|---:|",
+             (f"| (the study) | | | {mean['diesel-preferred']:.1f} | {mean['battery-preferred']:.1f} | "
+              f"{next(r['saving_pct'] for r in table['runs'] if r['duty'] == DETAIL_DUTY and r['variant'] == 'diesel-preferred'):.1f} |")]
+    for r in table.get("sensitivity", []):
+        m, c = r["mean_saving_pct"], r["change_pp"]
+        lines.append(f"| {r['choice']} | {r['study']} | {r['instead']}{'' if r['completed'] else ' (a run did not complete)'} | "
+                     f"{m['diesel-preferred']:.1f} ({c['diesel-preferred']:+.1f}) | "
+                     f"{m['battery-preferred']:.1f} ({c['battery-preferred']:+.1f}) | "
+                     f"{r['duty5_diesel_preferred_saving_pct']:.1f} ({r['duty5_change_pp']:+.1f}) |")
+    lines += ["", (f"The paper: diesel-preferred {PAPER['mean_saving_pct']['diesel-preferred']:.0f} %, battery-preferred "
+                   f"{PAPER['mean_saving_pct']['battery-preferred']:.0f} %, duty 5 diesel-preferred "
+                   f"{PAPER['duty5_saving_pct']['diesel-preferred']:.0f} %. Field results of real hybrid shunters (not the "
+                   "paper's duties; for scale): " + "; ".join(f"{what} about {x:.0f} %" for what, x in FIELD) + ".")]
+    return lines
 
 
 def plain(x):
@@ -233,25 +268,65 @@ def dumps(obj, **kw) -> str:
 
 
 def reproduce(cases: Path, out: Path | None, *, dt_s: float = 0.1, workers: int | None = None,
-              progress: bool = True) -> dict:
-    """Run the study; write the report to ``out`` (if given); return the JSON object."""
-    from ems.registry import make_controller
+              progress: bool = True, sensitivity: bool = True) -> dict:
+    """Run the study with the paper's readings (``ems.studies.choices.study_options``) and, with
+    ``sensitivity``, once more per modelling choice with that choice replaced (``sensitivity_rows``); write
+    the report to ``out`` (if given); return the JSON object."""
+    from ems.studies.choices import choices, study_options
     from sim.cases.duties import load_duty
     from sim.cases.vehicles import load_vehicle
-    jobs = jobs_for(Path(cases), dt_s)
+    from sim.components.genset import max_dc_power_W
+    cases = Path(cases)
+    probe = jobs_for(cases, dt_s)
     vehicles = {}
-    for job in jobs:  # validate every case here, before any worker starts: a bad file is one clear line
+    for job in probe:  # validate every case here, before any worker starts: a bad file is one clear line
         if job.vehicle not in vehicles:
             vehicles[job.vehicle] = load_vehicle(job.vehicle)
         load_duty(job.duty)
+    hybrid = vehicles[next(j.vehicle for j in probe if j.strategy == "battery-preferred")]
+    p_max = max_dc_power_W(hybrid.engine, hybrid.generator)
+    options = study_options(p_max)
+    jobs = jobs_for(cases, dt_s, options)
+    rows = choices(p_max) if sensitivity else []
+    for c in rows:
+        jobs += jobs_for(cases, dt_s, c.options, variants=c.variants, edit=c.cases, keep_series=False)
     results = run_jobs(jobs, workers=workers, desc="ems reproduce", progress=progress)
-    table = tabulate(results)
+    main, rest = results[:len(probe)], results[len(probe):]
+    table = tabulate(main)
+    table["options"] = options
+    table["sensitivity"] = sensitivity_rows(table, rows, rest)
     if out is not None:
-        hybrid = vehicles[next(j.vehicle for j in jobs if j.strategy == "battery-preferred")]
-        bp = make_controller("battery-preferred", hybrid)
-        setup = (f"Step {dt_s:g} s. Hybrid rules: charging at the best point {bp.p_charge_W / 1e3:.0f} kW DC "
-                 f"(least fuel per DC kWh, `sim.components.genset`), engine start below {100 * bp.soc_start:.0f} % "
-                 f"(battery-preferred), charging stops at {100 * bp.soc_stop:.0f} %, end SOC "
-                 f"{100 * bp.soc_end:.0f} %, no minimum on-time.")
-        write_outputs(table, results, Path(out), setup)
+        bp = options["battery-preferred"]
+        setup = (f"Step {dt_s:g} s. The paper's readings (`ems/studies/choices.py`): the hybrids charge at the "
+                 f"generator set's largest power, {bp['p_charge_W'] / 1e3:.0f} kW DC (the paper's 'maximum power'); "
+                 f"every engine idles {bp['cooldown_s'] / 60:.0f} min after its last load before it stops "
+                 f"(`ems/rules/cooldown.py`); battery-preferred starts the engine below 50 %, charging stops at "
+                 f"95 %, end SOC 95 %, no minimum on-time.")
+        write_outputs(table, main, Path(out), setup)
     return table
+
+
+def sensitivity_rows(table: dict, rows, results: list[dict]) -> list[dict]:
+    """Per choice: both mean savings (and duty 5's diesel-preferred) with the choice replaced, and their
+    change against the study [pp]. A variant the row does not run again keeps the study's fuel; savings are
+    against the row's own diesel 744 where the row runs it again."""
+    study = {(r["duty"], r["variant"]): r["fuel_kg"] for r in table["runs"]}
+    out, k = [], 0
+    for c in rows:
+        n = len([1 for duty in {d for d, _ in study} for v, _ in VARIANTS if v in c.variants])
+        fuel = dict(study)
+        fuel.update({(r["summary"]["duty"], r["job"].strategy): r["summary"]["fuel_kg"] for r in results[k:k + n]})
+        completed = all(r["summary"]["completed"] for r in results[k:k + n])
+        k += n
+        duties = sorted({d for d, _ in fuel}, key=lambda d: int(d[4:]))
+        saving = {v: [100.0 * (1.0 - fuel[(d, v)] / fuel[(d, "conventional")]) for d in duties] for v in HYBRIDS}
+        mean = {v: sum(x) / len(x) for v, x in saving.items()}
+        d5 = saving["diesel-preferred"][duties.index(DETAIL_DUTY)] if DETAIL_DUTY in duties else math.nan
+        base_d5 = next((r["saving_pct"] for r in table["runs"]
+                        if r["duty"] == DETAIL_DUTY and r["variant"] == "diesel-preferred"), math.nan)
+        out.append({"choice": c.name, "study": c.study, "instead": c.instead, "completed": completed,
+                    "mean_saving_pct": mean,
+                    "change_pp": {v: mean[v] - table["mean_saving_pct"][v] for v in HYBRIDS},
+                    "duty5_diesel_preferred_saving_pct": d5,
+                    "duty5_change_pp": d5 - base_d5})
+    return out
