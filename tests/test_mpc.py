@@ -146,7 +146,7 @@ def test_setpoint_generator_never_feeds_the_resistor():
     )
     from ems.rules.hybrid import BatteryPreferredParams
     from sim.control import NO_CAP_W, Observation
-    p = MpcParams(BatteryPreferredParams(100e3, 400e3, 200e3, 0.95, 0.95, 0.0, 0.5))
+    p = MpcParams(BatteryPreferredParams(100e3, 400e3, 200e3, 0.95, 0.95, 0.0, 0.0, 0.5))
     cs = np.zeros(N_SP)
     cs[SP_ON], cs[SP_REQUEST], cs[SP_TRAC_CAP], cs[SP_TRIM] = 1.0, 300e3, NO_CAP_W, 1.0
 

@@ -30,7 +30,7 @@ AIM_PP = 5.0  # the aim: within 5 percentage points of the paper on the two mean
 
 COLUMNS = ("duty", "variant", "vehicle", "completed", "fuel_l", "fuel_kg", "duration_min", "after_duty_min",
            "moving_share", "engine_on_min", "idle_min", "engine_starts", "soc_end", "saving_pct",
-           "recuperated_kWh", "aux_kWh", "time_lost_s", "energy_balance_rel")
+           "recuperated_kWh", "aux_kWh", "time_lost_s", "energy_balance_rel", "problem")
 
 
 def jobs_for(cases: Path, dt_s: float, options: dict | None = None, *, variants=None, edit: str = "",
@@ -46,9 +46,13 @@ def jobs_for(cases: Path, dt_s: float, options: dict | None = None, *, variants=
 
 
 def _row(summary: dict, variant: str, base_kg: float) -> dict:
+    """A run's row; a run whose energy balance does not close (``ems.checks``) is not completed, with why."""
+    from ems.checks import balance_problem
     s = summary
+    problem = balance_problem(s)
     return {
-        "duty": s["duty"], "variant": variant, "vehicle": s["vehicle"], "completed": s["completed"],
+        "duty": s["duty"], "variant": variant, "vehicle": s["vehicle"], "completed": s["completed"] and not problem,
+        "problem": problem,
         "fuel_l": s["fuel_l"], "fuel_kg": s["fuel_kg"], "duration_min": s["duration_s"] / 60,
         "after_duty_min": s["after_duty_s"] / 60, "moving_share": s["moving_share"],
         "engine_on_min": s["engine_on_s"] / 60, "idle_min": s["idle_s"] / 60,
