@@ -3,7 +3,8 @@ in the state vector, the logged channels and the guards that end a run.
 
 Every account is computed from the very numbers the step used, so that the energy balance
 (``sim.results``) closes to rounding: fuel + starter + battery energy change = every block's losses +
-aux + resistor + mechanical brakes + running resistance + potential and kinetic energy.
+aux + resistor + mechanical brakes + running resistance (with the starting resistance) + curve resistance +
+potential and kinetic energy.
 """
 import math
 from typing import NamedTuple
@@ -73,6 +74,7 @@ def account_energy(acc, tr, mo, gs, bus, p_aux_req, v0, fuel_lhv_Jpkg, inertia_k
     acc[E_RESISTOR] += bus.p_res * dt
     acc[E_MECH_BRAKE] -= mo.f_mech * mo.dist
     acc[E_RUNNING] += tr.f_run * mo.dist
+    acc[E_CURVE] += tr.f_curve * mo.dist
     acc[E_POTENTIAL] += tr.f_grade * mo.dist
     acc[E_KINETIC] += 0.5 * tr.m_eff * (mo.v1 * mo.v1 - v0 * v0)
     p_fuel = gs.mdot * fuel_lhv_Jpkg
@@ -130,6 +132,8 @@ def log_row(row, t1, fuel_kg, tr, fr, mo, gs, bus, rq, bt, pw, s1, x1, mode, m, 
     row[CH_mode] = mode
     row[CH_move] = m
     row[CH_U_dc_V] = bus.u_dc
+    row[CH_F_curve_N] = tr.f_curve
+    row[CH_curve_radius_m] = tr.radius
 
 
 @stage

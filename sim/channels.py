@@ -16,7 +16,7 @@ CHANNELS = (
     "F_req_N",             # tractive (>0) or braking (<0) force asked by the train control (forward path)
     "F_trac_N",            # force at the wheels from the traction motors (>0 motoring, <0 electric braking)
     "F_mech_N",            # mechanical brake force (<= 0)
-    "F_run_N",             # running resistance of locomotive and wagons
+    "F_run_N",             # running resistance of locomotive and wagons, with the starting resistance
     "F_grade_N",           # grade force (>0 uphill)
     "F_max_N",             # tractive-effort limit: motor curve and adhesion (Curtius-Kniffler)
     "mass_kg",             # locomotive + hauled wagons
@@ -48,6 +48,8 @@ CHANNELS = (
     "mode",                # train control mode, see sim.driver (0 standing, 1 accelerating, 2 coasting, 3 braking, 4 cruising)
     "move",                # index of the current movement of the duty
     "U_dc_V",              # DC bus voltage
+    "F_curve_N",           # curve resistance (Roeckl) of the whole train, not part of F_run_N
+    "curve_radius_m",      # curve radius at the train (0: straight track)
 )
 
 INDEX = {name: i for i, name in enumerate(CHANNELS)}
@@ -55,7 +57,8 @@ INDEX = {name: i for i, name in enumerate(CHANNELS)}
 # the block that computes each channel (index into ``sim.state.FAULT_BLOCKS``), for the not-finite guard
 _BLOCK_OF = {
     0: ("t_s", "s_m", "x_m", "v_demand_mps", "v_limit_mps", "F_req_N", "mode", "move"),       # train control
-    1: ("v_mps", "a_mps2", "F_mech_N", "F_run_N", "F_grade_N", "mass_kg", "grade_permille"),  # vehicle
+    1: ("v_mps", "a_mps2", "F_mech_N", "F_run_N", "F_grade_N", "mass_kg", "grade_permille", "F_curve_N",
+        "curve_radius_m"),                                                                    # vehicle
     2: ("F_trac_N", "F_max_N", "P_wheel_W", "P_motor_el_W", "P_trac_dc_req_W", "P_trac_dc_W"),  # traction chain
     3: ("P_aux_W", "P_aux_req_W"),                                                            # aux
     4: ("P_batt_W", "P_batt_dis_max_W", "P_batt_ch_max_W", "U_batt_V", "I_batt_A", "soc"),   # battery
@@ -111,3 +114,5 @@ CH_engine_on = 38
 CH_mode = 39
 CH_move = 40
 CH_U_dc_V = 41
+CH_F_curve_N = 42
+CH_curve_radius_m = 43

@@ -127,6 +127,19 @@ def grade_at(t, s, m, duty):
     return segment_value(s, duty.grd_offset, duty.grd_s_m, duty.grd_permille, m)
 
 
+@inline
+def curve_radius_at(t, s, m, duty):
+    """Curve radius [m] at the train (0: straight): the segment of movement ``m`` that holds path position ``s``;
+    on a trace, the last sample at or before ``t`` (a radius holds until the next sample: interpolating
+    between a straight and a curved sample would invent a radius)."""
+    if duty.kind == KIND_TRACE:
+        i = np.searchsorted(duty.trace_t_s, t, side="right") - 1
+        return duty.trace_curve_radius_m[max(i, 0)]
+    if m < 0:
+        return 0.0
+    return segment_value(s, duty.crv_offset, duty.crv_s_m, duty.crv_radius_m, m)
+
+
 @jit
 def ideal_arrivals(duty, loco, dt, max_steps, t_max):
     """Arrival time at every stop for the train control alone (no force or power limit): the schedule

@@ -4,7 +4,8 @@ sources) and the backward path (what the sources give, down to the wheels), sect
 The stages of a step of length dt, each a compiled function named after its part of the power path:
 
 1. duty and train control (``sim.traction.duty_phase``, ``train``, ``sim.traction.forces``): the
-   acceleration asked for and the forces it needs (eq. 34 solved for F), limited by the tractive-effort
+   acceleration asked for, the train's resistances (running with starting, curve, grade) and the forces it
+   needs (eq. 34 solved for F), limited by the tractive-effort
    curve and adhesion; braking split into electric braking (not below 10 km/h, not beyond the motors'
    curve) and mechanical;
 2. traction chain forward (``traction_request_W``): the DC power the converter needs at the step's
@@ -50,7 +51,15 @@ from sim.components import battery as bat_eq
 from sim.components import motor as mot_eq
 from sim.components import vehicle as veh_eq
 from sim.control import Observation, decide
-from sim.driver import BRAKE, STALL_S, STANDING, grade_at, train_control, train_of_move
+from sim.driver import (
+    BRAKE,
+    STALL_S,
+    STANDING,
+    curve_radius_at,
+    grade_at,
+    train_control,
+    train_of_move,
+)
 from sim.numba_cache import cached_njit
 from sim.sources import BatteryStep, aux_demand, battery_step, bus_balance, genset_step
 from sim.state import *  # noqa: F401,F403  (index and status constants only)
@@ -78,36 +87,53 @@ class Plant(NamedTuple):
     brk: tuple
     w_abc: object      # wagon resistance coefficients per wagon type
     w_xi: object       # wagon rotating-mass coefficients per wagon type
+    w_start: float     # wagons' starting resistance at standstill [N/kN]
 
 
 def plant_of(vehicle) -> Plant:
     """The ``Plant`` of a loaded vehicle (``sim.cases.vehicles.load_vehicle``)."""
     v = vehicle
     return Plant(v.loco, v.engine, v.generator, v.motor, v.battery, v.aux, v.brakes, v.wagons.resistance_N_per_kN,
-                 v.wagons.rotating_mass_coeff)
+                 v.wagons.rotating_mass_coeff, v.wagons.start_resistance_N_per_kN)
 
 
 @stage
-def train(standing, mode, a_des, coast, v_lim, vehicles, grade, wagon_kg, v0, loco, w_abc, w_xi):
-    """Stage 1, the train: its mass, effective mass and resistance for the train control's answer
+def train(standing, mode, a_des, coast, v_lim, vehicles, grade, radius, wagon_kg, v0, loco, w_abc, w_xi, w_start):
+    """Stage 1, the train: its mass, effective mass and resistances for the train control's answer
     (``sim.driver.train_control``) and the present train (``train_of_move``; wagon coefficients ``w_abc``,
-    ``w_xi`` of its type)."""
+    ``w_xi`` of its type, ``w_start`` the wagons' starting resistance [N/kN]) at the step's initial speed
+    ``v0``, on the grade ``grade`` [per mille] and in a curve of radius ``radius`` [m] (0: straight):
+
+        F_run   = running resistance (eq. 33's a + b V + c V^2 of locomotive and wagons)
+                  + starting resistance (``sim.components.vehicle.starting_resistance_N``), not while braking:
+                  the breakaway resistance is that of a train leaving rest; a train braking to a stop keeps
+                  its lubricant film until it stands;
+        F_curve = Roeckl's curve resistance on the whole train's weight (``curve_force_N``);
+        F_grade = grade force (eq. 33's i N/kN).
+
+    Standing, all three are 0: the brakes hold the train."""
     mass = loco.mass_kg + wagon_kg
     m_eff = veh_eq.effective_mass_kg(loco.mass_kg, loco.rotating_mass_coeff, wagon_kg, w_xi)
     if standing:
         f_run = 0.0
         f_grade = 0.0
+        f_curve = 0.0
     else:
         f_run = veh_eq.running_resistance_N(v0, loco.mass_kg, loco.resistance_N_per_kN, wagon_kg, w_abc)
+        if mode != BRAKE and v0 < loco.start_fade_mps:
+            f_run += veh_eq.starting_resistance_N(v0, loco.mass_kg, loco.start_resistance_N_per_kN, wagon_kg, w_start,
+                                                  loco.start_fade_mps)
         f_grade = veh_eq.grade_force_N(mass, grade)
-    return Train(standing, mode, a_des, coast, v_lim, vehicles, grade, mass, m_eff, f_run, f_grade)
+        f_curve = veh_eq.curve_force_N(mass, radius) if radius > 0.0 else 0.0
+    return Train(standing, mode, a_des, coast, v_lim, vehicles, grade, mass, m_eff, f_run, f_grade, radius, f_curve)
 
 
 @stage
 def motion(v0, tr, f_trac, f_mech, dt):
     """Stage 7, the train: acceleration from the actual forces, speed (eq. 35) and distance."""
     active = 1.0 if f_trac != 0.0 else 0.0
-    a = veh_eq.acceleration_mps2(f_trac + f_mech, tr.f_run + tr.f_grade, tr.m_eff) if not tr.standing else 0.0
+    a = veh_eq.acceleration_mps2(f_trac + f_mech, tr.f_run + tr.f_grade + tr.f_curve, tr.m_eff) \
+        if not tr.standing else 0.0
     if tr.standing:
         v1, dist, stops = 0.0, 0.0, False
     else:
@@ -165,7 +191,7 @@ def plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt):
     ``cp`` and ``cs`` are the controller's parameters and state (``sim.control.decide``). Returns False
     when the run is over (finished or failed; see ``S_STATUS``). Inlined into the time loop
     (``sim.simulator.run_segment``): a call would reference-count every array of its arguments each step."""
-    loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi = plant
+    loco, eng, gen, mot, bat, aux, brk, w_abc, w_xi, w_start = plant
     t0, v0, u_dc, soc = st[S_T], st[S_V], st[S_U_DC], st[S_SOC]
     engine_on0 = st[S_ENGINE_ON] != 0.0
     distance_based = duty.kind == KIND_DISTANCE
@@ -185,9 +211,11 @@ def plant_step(st, acc, cs, row, arrivals, plant, duty, cp, dt):
         standing = not distance_based and mode == STANDING
     wagon_kg, wtype, vehicles = train_of_move(t0, ph.move, duty)
     grade = grade_at(t0, s0, mv, duty) if not standing else 0.0
-    tr = train(standing, mode, a_des, coast, v_lim, vehicles, grade, wagon_kg, v0, loco, w_abc[wtype], w_xi[wtype])
+    radius = curve_radius_at(t0, s0, mv, duty) if not standing else 0.0
+    tr = train(standing, mode, a_des, coast, v_lim, vehicles, grade, radius, wagon_kg, v0, loco, w_abc[wtype],
+               w_xi[wtype], w_start)
     f_adh = veh_eq.adhesion_limit_N(v0, loco.adhesion_mass_kg)
-    fr = forces(tr.standing, tr.coast, tr.a_des, v0, tr.f_run + tr.f_grade, tr.m_eff, f_adh, mot, brk)
+    fr = forces(tr.standing, tr.coast, tr.a_des, v0, tr.f_run + tr.f_grade + tr.f_curve, tr.m_eff, f_adh, mot, brk)
     p_trac_req, vm = traction_request_W(tr.standing, fr, v0, tr.m_eff, u_dc, mot, dt)
     # 3-4: aux and battery limits, energy management
     awake, p_aux_req = aux_demand(bat.present, engine_on0, st[S_P_ENG_PREV], st[S_P_TRAC_PREV], st[S_COMPRESSOR],

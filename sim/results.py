@@ -5,7 +5,8 @@ Energy balance (all in J over the whole run):
     fuel + starter + battery internal energy released
       = engine losses + engine rotor kinetic energy change + generator + rectifier + battery
         + converter + motor + gear losses + aux + braking resistor + mechanical brakes
-        + running resistance + potential energy change + train kinetic energy change.
+        + running resistance (with the starting resistance) + curve resistance + potential energy change
+        + train kinetic energy change.
 The battery term comes from the SOC change, the kinetic terms from the speeds, the rest from the
 blocks' powers, so the residual checks that the blocks pass each other the same power.
 
@@ -31,6 +32,7 @@ from sim.state import (
     E_BATT_INTERNAL,
     E_BATT_LOSS,
     E_CONV_LOSS,
+    E_CURVE,
     E_ENGINE_LOSS,
     E_FUEL,
     E_GEAR_LOSS,
@@ -152,13 +154,13 @@ class Result:
         if not row:
             return where
         where += f" (track position {row['x_m']:.1f} m)"
-        resist = row["F_run_N"] + row["F_grade_N"]
+        resist = row["F_run_N"] + row["F_grade_N"] + row["F_curve_N"]
         if row["v_limit_mps"] <= 0.0:
             return f"{where}: the speed limit there is 0 km/h (the track is closed)"
         if row["F_max_N"] <= resist:
             return (f"{where}: too heavy for the grade: the tractive-effort limit (motors, adhesion) "
                     f"{row['F_max_N'] / 1e3:.0f} kN is below the running resistance {row['F_run_N'] / 1e3:.0f} kN "
-                    f"plus the grade force {row['F_grade_N'] / 1e3:.0f} kN of {row['mass_kg'] / 1e3:.0f} t on "
+                    f"plus the curve resistance {row['F_curve_N'] / 1e3:.0f} kN plus the grade force {row['F_grade_N'] / 1e3:.0f} kN of {row['mass_kg'] / 1e3:.0f} t on "
                     f"{row['grade_permille']:.1f} permille")
         if row["F_trac_N"] < resist:
             bat = self.vehicle.battery
@@ -175,7 +177,7 @@ class Result:
         inputs = e[E_FUEL] + e[E_STARTER] + e[E_BATT_INTERNAL]
         outputs = (e[E_ENGINE_LOSS] + e[E_ROTOR_KINETIC] + e[E_GEN_LOSS] + e[E_RECT_LOSS] + e[E_BATT_LOSS]
                    + e[E_CONV_LOSS] + e[E_MOTOR_LOSS] + e[E_GEAR_LOSS] + e[E_AUX] + e[E_RESISTOR]
-                   + e[E_MECH_BRAKE] + e[E_RUNNING] + e[E_POTENTIAL] + e[E_KINETIC])
+                   + e[E_MECH_BRAKE] + e[E_RUNNING] + e[E_CURVE] + e[E_POTENTIAL] + e[E_KINETIC])
         scale = e[E_FUEL] + e[E_STARTER] + abs(e[E_BATT_INTERNAL]) + e[E_BATT_LOSS] + e[E_RECUPERATED]
         terms = {name: float(e[i]) / J_PER_KWH for i, name in enumerate(ENERGY_NAMES)}
         residual = inputs - outputs

@@ -23,9 +23,10 @@ FAULT_BLOCKS = ("train control", "vehicle", "traction chain", "aux", "battery", 
 # --- energy accumulators [J] -----------------------------------------------------------------------
 (E_FUEL, E_STARTER, E_BATT_INTERNAL, E_ENGINE_LOSS, E_ROTOR_KINETIC, E_GEN_LOSS, E_RECT_LOSS,
  E_BATT_LOSS, E_CONV_LOSS, E_MOTOR_LOSS, E_GEAR_LOSS, E_AUX, E_RESISTOR, E_MECH_BRAKE, E_RUNNING,
- E_POTENTIAL, E_KINETIC, E_RECUPERATED, E_WHEEL_TRACTION, E_AUX_UNSERVED) = range(20)
-N_ENERGY = 20
+ E_POTENTIAL, E_KINETIC, E_RECUPERATED, E_WHEEL_TRACTION, E_AUX_UNSERVED, E_CURVE) = range(21)
+N_ENERGY = 21
 ENERGY_NAMES = ("fuel", "starter", "battery_internal", "engine_loss", "engine_rotor_kinetic",
                 "generator_loss", "rectifier_loss", "battery_loss", "converter_loss", "motor_loss",
                 "gear_loss", "aux", "braking_resistor", "mechanical_brakes", "running_resistance",
-                "potential", "kinetic", "recuperated_dc", "wheel_traction", "aux_unserved")
+                "potential", "kinetic", "recuperated_dc", "wheel_traction", "aux_unserved",
+                "curve_resistance")

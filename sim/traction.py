@@ -43,8 +43,10 @@ class Train(NamedTuple):
     grade: float       # effective grade [per mille]
     mass: float        # locomotive + hauled wagons [kg]
     m_eff: float       # with rotating masses [kg]
-    f_run: float       # running resistance [N]
+    f_run: float       # running resistance, with the starting resistance [N]
     f_grade: float     # grade force [N]
+    radius: float      # curve radius at the train [m] (0: straight)
+    f_curve: float     # curve resistance [N]
 
 
 class Forces(NamedTuple):

@@ -33,6 +33,10 @@ def cases_for(v):
         (vehicle.specific_resistance_N_per_kN, lambda: (U(0, 25), abc)),
         (vehicle.running_resistance_N, lambda: (U(0, 25), 74e3, abc, U(0, 2e6), v.wagons.resistance_N_per_kN[1])),
         (vehicle.grade_force_N, lambda: (U(7e4, 2e6), U(-10, 10))),
+        (vehicle.starting_resistance_N_per_kN, lambda: (U(0, 0.6), U(0, 5), 0.28)),
+        (vehicle.starting_resistance_N, lambda: (U(0, 0.6), 74e3, U(0, 5), U(0, 2e6), U(0, 5), 0.28)),
+        (vehicle.curve_resistance_N_per_kN, lambda: (float(RNG.choice([0.0, U(100, 300), U(300, 5000)])),)),
+        (vehicle.curve_force_N, lambda: (U(7e4, 2e6), U(100, 5000))),
         (vehicle.adhesion_coefficient, lambda: (U(0, 25),)),
         (vehicle.adhesion_limit_N, lambda: (U(0, 25), 74e3)),
         (vehicle.effective_mass_kg, lambda: (74e3, 1.2, U(0, 2e6), 1.08)),
@@ -94,7 +98,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 50
+N_CASES = 54
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

@@ -201,3 +201,26 @@ def test_running_resistance_hand_calculation(loco744):
     t4 = loco744.wagons.resistance_N_per_kN[1]
     f = vehicle.running_resistance_N(10.0, 74e3, loco744.loco.resistance_N_per_kN, 500e3, t4)
     assert f == pytest.approx(74 * 9.81 * 3.2776 + 500 * 9.81 * 1.7277, rel=1e-4)
+
+
+@pytest.mark.parametrize("radius, r_hand", [(190.0, 500.0 / 160.0), (500.0, 650.0 / 445.0), (300.0, 650.0 / 245.0),
+                                            (299.0, 500.0 / 269.0), (0.0, 0.0)])
+def test_curve_resistance_by_roeckl(radius, r_hand):
+    """Roeckl, standard gauge: 650 / (R - 55) N/kN for R >= 300 m, 500 / (R - 30) below; 0 m is straight.
+    190 m (a 1:9 turnout): 3.125 N/kN; 500 m: 1.461 N/kN; the branches meet 300 m at 2.653 and 1.859 N/kN.
+    On a 524 t train in the 190 m curve: 524 t * 9.81 * 3.125 = 16.06 kN. Closed forms: rounding only."""
+    assert vehicle.curve_resistance_N_per_kN(radius) == pytest.approx(r_hand, rel=1e-14, abs=0.0)
+    assert vehicle.curve_force_N(524e3, radius) == pytest.approx(524 * 9.81 * r_hand, rel=1e-14, abs=0.0)
+
+
+def test_starting_resistance_at_rest_and_above_its_fade_out():
+    """1.0 N/kN locomotive (74 t) and 1.0 N/kN wagons (450 t) fading out at 1 km/h: at rest
+    (74 + 450) * 9.81 * 1.0 = 5140 N; at 0.5 km/h half of it; at and above 1 km/h nothing."""
+    fade = 1.0 / 3.6
+    full = vehicle.starting_resistance_N(0.0, 74e3, 1.0, 450e3, 1.0, fade)
+    assert full == pytest.approx(524 * 9.81, rel=1e-14)
+    assert vehicle.starting_resistance_N(0.5 * fade, 74e3, 1.0, 450e3, 1.0, fade) == pytest.approx(0.5 * full,
+                                                                                                   rel=1e-12)
+    for v in (fade, 2.0 * fade, 10.0):
+        assert vehicle.starting_resistance_N(v, 74e3, 1.0, 450e3, 1.0, fade) == 0.0
+    assert vehicle.starting_resistance_N(0.0, 74e3, 0.0, 450e3, 0.0, fade) == 0.0   # the switch: off

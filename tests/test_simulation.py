@@ -182,3 +182,92 @@ def test_set_point_controller_runs_python_every_control_step(hybrid744, duty5):
         assert a.series[ch][ka] == pytest.approx(b.series[ch][kb], rel=1e-9, abs=1e-9), ch
     assert 0.0 <= a.summary()["after_duty_s"] <= 1.0 + 1e-9
     assert len(a.data) == a.steps and a.summary()["energy_balance_rel"] < 1e-9
+
+
+CURVE_DUTY = """
+[track]
+grade = [[0.0, 0.0]]
+speed_limit = [[0.0, 20.0]]
+curve = [[300.0, 500.0], [500.0, 0.0]]
+[start]
+dwell_s = 5
+[[move]]
+to_m = 800.0
+hauled_t = 300.0
+wagons = 6
+wagon_type = "P4"
+dwell_s = 5
+[[move]]
+to_m = 0.0
+hauled_t = 300.0
+wagons = 6
+wagon_type = "P4"
+dwell_s = 5
+"""
+
+
+def test_a_curve_at_constant_speed_needs_exactly_roeckls_force(loco744, tmp_path):
+    """374 t (74 t + 300 t of coaches) cruising at 20 km/h on level track through a 500 m curve: the force asked
+    for is the running resistance plus Roeckl's 650 / (500 - 55) = 1.4607 N/kN of the whole train's weight,
+    374 * 9.81 * 1.4607 = 5359 N, and beside the curve the running resistance alone (a band of 0: the train
+    cruises). Tolerance 1e-6 N: the cruise asks for an acceleration of a rounding error (1e-15 m/s^2 x 4e5 kg)."""
+    duty = write_duty(tmp_path, CURVE_DUTY)
+    cruising = loco744._replace(loco=loco744.loco._replace(coast_band_mps=0.0))
+    s = simulate(cruising, duty, Conventional()).series
+    f_hand = 374 * 9.81 * 650.0 / 445.0
+    cruise = (s["mode"] == 4) & (s["move"] == 0)
+    x0 = s["x_m"] - s["v_mps"] * 0.1      # position at the start of the step, where the radius is read
+    inside, outside = cruise & (x0 >= 300.0) & (x0 < 500.0), cruise & ((x0 < 300.0) | (x0 >= 500.0))
+    assert inside.sum() > 300 and outside.sum() > 300     # 200 m at 5.6 m/s: 36 s = 360 steps
+    np.testing.assert_allclose(s["F_curve_N"][inside], f_hand, rtol=1e-12)
+    np.testing.assert_allclose(s["F_req_N"][inside] - s["F_run_N"][inside], f_hand, atol=1e-6)
+    assert np.all(s["F_curve_N"][outside] == 0.0)
+    np.testing.assert_allclose(s["F_req_N"][outside], s["F_run_N"][outside], atol=1e-6)
+
+
+def test_a_curve_resists_in_a_backward_movement_too(loco744, tmp_path):
+    """There and back through the 500 m curve (x 300-500 m): both movements meet the curve on the same 200 m of
+    track and book the same work, Roeckl's force times 200 m = 1.072 MJ each, to within one step's travel at
+    each end of the curve (the radius is read at the start of a step: 2 x 0.56 m at 20 km/h, 0.6 %); the energy
+    balance closes with the curve's account (1e-9, as on the shipped duties)."""
+    duty = write_duty(tmp_path, CURVE_DUTY)
+    r = simulate(loco744, duty, Conventional())
+    s = r.series
+    f_hand = 374 * 9.81 * 650.0 / 445.0
+    dist = np.diff(np.concatenate([[0.0], s["s_m"]]))
+    for m, x_in in ((0, s["x_m"] > 300.0), (1, s["x_m"] < 500.0)):
+        rows = s["move"] == m
+        work = np.sum((s["F_curve_N"] * dist)[rows])
+        assert work == pytest.approx(f_hand * 200.0, rel=2 * 0.56 / 200.0)
+        curved = rows & (s["curve_radius_m"] > 0)
+        assert np.all(s["curve_radius_m"][curved] == 500.0)
+    assert r.energy_balance()["terms_kWh"]["curve_resistance"] * 3.6e6 == pytest.approx(2 * f_hand * 200.0,
+                                                                                         rel=2 * 0.56 / 200.0)
+    assert r.summary()["energy_balance_rel"] < 1e-9
+    from sim.cases.perturbations import straightened
+    flat = simulate(loco744, straightened(duty), Conventional())
+    assert np.all(flat.series["F_curve_N"] == 0.0) and flat.energy_balance()["terms_kWh"]["curve_resistance"] == 0.0
+
+
+def test_the_starting_resistance_acts_on_the_start_only(loco744, tmp_path):
+    """1.0 N/kN on locomotive and wagons fading out at 1 km/h: the first step of each start books
+    374 * 9.81 * 1.0 = 3669 N above the running resistance, steps at or above 1 km/h nothing, and a train braking
+    to a stop none (it is a breakaway resistance); the energy balance still closes (1e-9)."""
+    duty = write_duty(tmp_path, CURVE_DUTY.replace("curve = [[300.0, 500.0], [500.0, 0.0]]\n", ""))
+    lo = loco744.loco._replace(start_resistance_N_per_kN=1.0, start_fade_mps=1.0 / 3.6)
+    veh = loco744._replace(loco=lo, wagons=loco744.wagons._replace(start_resistance_N_per_kN=1.0))
+    with_start = simulate(veh, duty, Conventional())
+    plain = simulate(loco744, duty, Conventional())
+    s, p = with_start.series, plain.series
+    first = np.flatnonzero((s["v_mps"] > 0) & (np.concatenate([[0.0], s["v_mps"][:-1]]) == 0.0))
+    assert len(first) == 2
+    np.testing.assert_allclose(s["F_run_N"][first] - p["F_run_N"][first], 374 * 9.81 * 1.0, rtol=1e-12)
+    v0 = np.concatenate([[0.0], s["v_mps"][:-1]])
+    fast_or_braking = (v0 >= 1.0 / 3.6) | (s["mode"] == 3)
+    from sim.components.vehicle import running_resistance_N
+    wagons = s["mass_kg"] - 74e3
+    abc_p4 = loco744.wagons.resistance_N_per_kN[0]
+    bare = np.array([running_resistance_N(v, 74e3, lo.resistance_N_per_kN, w, abc_p4) for v, w in zip(v0, wagons)])
+    moving = s["v_mps"] > 0
+    np.testing.assert_allclose(s["F_run_N"][fast_or_braking & moving], bare[fast_or_braking & moving], rtol=1e-12)
+    assert with_start.summary()["energy_balance_rel"] < 1e-9

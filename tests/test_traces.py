@@ -37,7 +37,7 @@ def test_trace_keeps_the_run_and_adds_noise_pauses_and_mass_errors(run):
     """Without noise, pauses or mass spread the trace is the run sampled every second; with them: the speed
     within the noise's bound of the run's where it moves and exactly zero where it stands, the pauses
     lengthen it by their durations, and each movement's mass is off by at most the spread."""
-    t, v, grade, mass = sampled(run)
+    t, v, grade, mass, radius = sampled(run)
     assert t[-1] <= run.summary()["duration_s"] and np.all(np.diff(t) == 1.0)
     plain = trace_from_run(run, noise_kmh=0.0, mass_spread=0.0)
     # 0.05 km/h: a moving sample stays moving

@@ -212,6 +212,7 @@ def _standing_duty(dt_s):
         move_dir=empty, move_cap_mps=empty, move_dwell_s=empty, move_wagon_kg=empty,
         move_wagon_type=np.zeros(0, dtype=np.int64), move_wagons=empty, lim_offset=np.zeros(1, dtype=np.int64),
         lim_s_m=empty, lim_v_mps=empty, grd_offset=np.zeros(1, dtype=np.int64), grd_s_m=empty, grd_permille=empty,
+        crv_offset=np.zeros(1, dtype=np.int64), crv_s_m=empty, crv_radius_m=empty,
         trace_t_s=t, trace_v_mps=np.zeros(2), trace_grade_permille=np.zeros(2), trace_wagon_kg=np.zeros(2),
-        trace_wagon_type=0)
+        trace_wagon_type=0, trace_curve_radius_m=np.zeros(2))
     return duty, -np.ones(1)

@@ -25,13 +25,13 @@ def shift_trace(vehicle, duties, path, *, seed: int = 0, pause_s=(300.0, 900.0),
     rng = np.random.default_rng(seed)
     parts, t0 = [], 0.0
     for k, duty in enumerate(duties):
-        t, v, grade, mass = trace_from_run(_run_of(vehicle, duty), seed=seed + k)
-        parts.append((t0 + t, v, grade, mass))
+        t, v, grade, mass, radius = trace_from_run(_run_of(vehicle, duty), seed=seed + k)
+        parts.append((t0 + t, v, grade, mass, radius))
         t0 += t[-1] + 1.0
         if k + 1 < len(duties):
             n = int(rng.uniform(*pause_s))
             step = mass_step_t if rng.random() < 0.5 else -min(mass_step_t, float(mass[-1]))
             m = np.where(np.arange(n) < n // 2, mass[-1], mass[-1] + step)
-            parts.append((t0 + np.arange(n), np.zeros(n), np.full(n, grade[-1]), m))
+            parts.append((t0 + np.arange(n), np.zeros(n), np.full(n, grade[-1]), m, np.full(n, radius[-1])))
             t0 += n
     return write_trace(path, [np.concatenate(c) for c in zip(*parts, strict=True)])

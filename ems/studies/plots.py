@@ -82,8 +82,8 @@ def plot_duty(series: Mapping[str, np.ndarray], path, *, title: str | None = Non
     """The duty over distance, like Fig. 24 of the paper; writes a PNG to ``path`` and returns it.
 
     Panels against ``s_m`` in km: (1) static speed limit ``v_limit_mps`` and real speed ``v_mps``
-    in km/h, stops as blue dots at v = 0; (2) ``grade_permille``; (3) ``F_run_N + F_grade_N`` in
-    kN; (4) ``mass_kg`` in t. Samples are drawn in time order, so while the train stands (``s``
+    in km/h, stops as blue dots at v = 0; (2) ``grade_permille``; (3) ``F_run_N + F_grade_N`` (+ ``F_curve_N``
+    where logged) in kN; (4) ``mass_kg`` in t. Samples are drawn in time order, so while the train stands (``s``
     constant) a change of mass or of the limit is a vertical step at the stop. The speed limit,
     which the simulator logs as 0 while standing, is masked there so that it does not dip to zero
     at every stop. The piecewise-constant quantities are drawn as steps (``steps-pre``: the value
@@ -95,8 +95,10 @@ def plot_duty(series: Mapping[str, np.ndarray], path, *, title: str | None = Non
     v = g("v_mps")
     if v is None:
         raise KeyError("series lacks the channel 'v_mps'")
-    v_lim, grade, f_run, f_grade, mass = (g(k) for k in ("v_limit_mps", "grade_permille", "F_run_N",
-                                                         "F_grade_N", "mass_kg"))
+    v_lim, grade, f_run, f_grade, f_curve, mass = (g(k) for k in ("v_limit_mps", "grade_permille", "F_run_N",
+                                                                  "F_grade_N", "F_curve_N", "mass_kg"))
+    if f_curve is not None:   # the curve resistance is part of the train's resistance
+        f_run = f_curve if f_run is None else f_run + f_curve
     i0, _ = stops(v)
 
     fig, (ax_v, ax_g, ax_f, ax_m) = new_figure(4, (11.0, 9.0))
@@ -142,7 +144,7 @@ def _duty_resistance(ax, s_km, f_run, f_grade, n, step):
     """(3) running plus grade resistance of the train."""
     if f_run is not None or f_grade is not None:
         f_sum = (np.zeros(n) if f_run is None else f_run) + (np.zeros(n) if f_grade is None else f_grade)
-        line(ax, s_km, f_sum, 1e-3, color="tab:orange", lw=1.2, label="running + grade resistance",
+        line(ax, s_km, f_sum, 1e-3, color="tab:orange", lw=1.2, label="running (+ curve) + grade resistance",
              **step)
         ax.axhline(0.0, color="0.5", lw=0.6)
     ax.set_ylabel("force [kN]")

@@ -24,10 +24,16 @@ field (``move[3].dwell_s``, ``track.grade[2][0]``) and the value. Beyond each fi
   the mean mass per wagon lies in ``WAGON_MASS_T`` (outside it the mass is in kg or the count is off).
   The same holds for ``[start]``, whose wagons stand coupled during the first dwell.
 * A move must move (``to_m`` differs from the previous stop); dwell times are >= 0 s.
+* **Curves** (``track.curve``, optional): ``[[x_m, radius_m], ...]``, the radius holding from each position to
+  the next, 0 for straight track; the track is straight before the first breakpoint and wherever the profile
+  is absent or empty (``curve = []``: curves ignored). A radius is 0 or within ``CURVE_RADIUS_M`` (100 m to
+  100 km: tighter than the tightest standard-gauge sidings, or a unit slip). The curve resistance
+  (``sim.components.vehicle.curve_force_N``) needs no sign: a curve resists in both directions of travel.
 
-A speed trace (CSV) has the header ``time_s,speed_kmh[,grade_permille][,mass_t]`` (each column once),
-at least 2 rows; time starts at 0 s and increases strictly, speed and mass are >= 0, grades within
-+-100 per mille; errors name the file's line and column (``line 12.speed_kmh``).
+A speed trace (CSV) has the header ``time_s,speed_kmh[,grade_permille][,mass_t][,curve_radius_m]`` (each
+column once), at least 2 rows; time starts at 0 s and increases strictly, speed and mass are >= 0, grades
+within +-100 per mille, radii 0 (straight) or in ``CURVE_RADIUS_M``, each holding until the next sample;
+errors name the file's line and column (``line 12.speed_kmh``).
 """
 from __future__ import annotations
 
@@ -79,6 +85,10 @@ DWELL_S = "[0, 86400]"               # s: a stop of up to a day (a longer one is
 SPEED_KMH = "[0, 250]"               # km/h: above any diesel locomotive's top speed
 HAULED_T = "[0, 50000]"              # t: the heaviest freight trains weigh 30 000-40 000 t
 MAX_MOVES = 10000                    # movements of a duty (a shift has tens to a few hundred)
+CURVE_RADIUS_M = (100.0, 100000.0)   # m: a curve's radius; below 100 m no standard-gauge siding (nor Roeckl's
+                                     # formula, whose tight branch has its pole at 30 m); above 100 km straight
+CURVE_RANGE = "[0, 100000]"
+CURVE_WHY = "0 is straight track; a curve's radius is 100 m to 100 km"
 
 
 def _train_fields(type_default):
@@ -94,6 +104,7 @@ DUTY = Table("", [
     Table("track", [
         Profile("grade", "per mille", GRADE_RANGE, why=GRADE_WHY, x_range=POSITION_M),
         Profile("speed_limit", "km/h", SPEED_KMH, why="0 is a closed stretch of track", x_range=POSITION_M),
+        Profile("curve", "m", CURVE_RANGE, why=CURVE_WHY, x_range=POSITION_M, default=ABSENT, allow_empty=True),
     ]),
     Table("start", [
         Num("position_m", "m", POSITION_M, default=0.0),
@@ -110,7 +121,8 @@ DUTY = Table("", [
 ])
 
 TRACE_COLUMNS = {"time_s": ("s", f"[0, {MAX_DUTY_S:g}]"), "speed_kmh": ("km/h", SPEED_KMH),  # column: (unit, range)
-                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", HAULED_T)}
+                 "grade_permille": ("per mille", GRADE_RANGE), "mass_t": ("t", HAULED_T),
+                 "curve_radius_m": ("m", CURVE_RANGE)}
 TRACE_REQUIRED = ("time_s", "speed_kmh")
 
 
@@ -133,11 +145,15 @@ class DutyArrays(NamedTuple):
     grd_offset: np.ndarray       # grade segments, same layout
     grd_s_m: np.ndarray
     grd_permille: np.ndarray     # in the direction of travel
+    crv_offset: np.ndarray       # curve segments, same layout
+    crv_s_m: np.ndarray
+    crv_radius_m: np.ndarray     # 0: straight
     trace_t_s: np.ndarray
     trace_v_mps: np.ndarray
     trace_grade_permille: np.ndarray
     trace_wagon_kg: np.ndarray
     trace_wagon_type: int
+    trace_curve_radius_m: np.ndarray  # each sample's radius holds until the next (0: straight)
 
 
 @dataclass(frozen=True)
@@ -212,6 +228,23 @@ def check_duration(path, arrays: DutyArrays, rounds: int = 1) -> None:
     raise CaseError(path, where, message)
 
 
+def _check_radius(path, where, radius):
+    """A curve radius is 0 (straight) or within ``CURVE_RADIUS_M`` (the profile's range already bounds it)."""
+    lo, hi = CURVE_RADIUS_M
+    if 0.0 < radius < lo:
+        raise CaseError(path, where, f"must be 0 (straight) or a radius in [{lo:g}, {hi:g}] m ({CURVE_WHY}), "
+                                     f"got {show(radius)}")
+
+
+def curve_profile(path, profile):
+    """The track's curve profile (``track.curve``: None or the arrays read by its ``Profile``) as the
+    breakpoints ``_segments_along_path`` reads: straight (0) from -inf to the first position."""
+    xs, rs = profile if profile is not None else (np.zeros(0), np.zeros(0))
+    for i, r in enumerate(rs):
+        _check_radius(path, f"track.curve[{i}][1]", float(r))
+    return np.concatenate([[-math.inf], xs]), np.concatenate([[0.0], rs])
+
+
 def _segments_along_path(xs, vs, x0, x1, s0):
     """Piecewise-constant profile (xs, vs) restricted to the movement x0 -> x1 starting at path s0.
     Returns segment starts in path coordinates and values (grade sign not yet applied)."""
@@ -249,6 +282,7 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
     gx, gv = d["track"]["grade"]
     lx, lv = d["track"]["speed_limit"]
     lv = lv / KMH_PER_MPS
+    cx, cr = curve_profile(path, d["track"]["curve"])
     track_start = max(gx[0], lx[0])
     on_track = (f"must lie on the track, which begins at {track_start:g} m (the later of the first track.grade "
                 f"and track.speed_limit positions)")
@@ -261,7 +295,7 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
     start_wagons = float(start["wagons"])
     s = 0.0
     cols = {k: [] for k in ("s_end", "x0", "dir", "cap", "dwell", "wkg", "wtype", "nw")}
-    lim_off, lim_s, lim_v, grd_off, grd_s, grd_v = [0], [], [], [0], [], []
+    lim_off, lim_s, lim_v, grd_off, grd_s, grd_v, crv_off, crv_s, crv_r = [0], [], [], [0], [], [], [0], [], []
     for i, mv in enumerate(d["move"]):
         where = f"move[{i}]"
         x1 = mv["to_m"]
@@ -280,6 +314,10 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
         grd_s += gs
         grd_v += [direction * g for g in gvals]
         grd_off.append(len(grd_s))
+        cs, cvals = _segments_along_path(cx, cr, x, x1, s)   # a curve has no sign: the same both ways
+        crv_s += cs
+        crv_r += cvals
+        crv_off.append(len(crv_s))
         s += abs(x1 - x)
         cols["s_end"].append(s)
         cols["x0"].append(x)
@@ -299,15 +337,17 @@ def load_duty(path, *, repeat: int = 1) -> Duty:
         move_wagon_type=np.asarray(cols["wtype"], dtype=np.int64), move_wagons=f(cols["nw"]),
         lim_offset=np.asarray(lim_off, dtype=np.int64), lim_s_m=f(lim_s), lim_v_mps=f(lim_v),
         grd_offset=np.asarray(grd_off, dtype=np.int64), grd_s_m=f(grd_s), grd_permille=f(grd_v),
+        crv_offset=np.asarray(crv_off, dtype=np.int64), crv_s_m=f(crv_s), crv_radius_m=f(crv_r),
         trace_t_s=empty, trace_v_mps=empty, trace_grade_permille=empty, trace_wagon_kg=empty,
-        trace_wagon_type=0)
+        trace_wagon_type=0, trace_curve_radius_m=empty)
     check_duration(path, arrays, repeat)
     name = d["name"]
     return Duty(name=name, title=d["title"] if d["title"] is not None else name, path=path, arrays=arrays)
 
 
 def _load_trace(path: Path) -> Duty:
-    """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t] (module docstring)."""
+    """A measured speed trace: CSV with header time_s,speed_kmh[,grade_permille][,mass_t][,curve_radius_m]
+    (module docstring)."""
     records = csv_rows(path, read_text(path))
     header = [h.strip() for h in next(records)[1]]
     seen = set()
@@ -341,6 +381,8 @@ def _load_trace(path: Path) -> Duty:
             unit, rng = TRACE_COLUMNS[h][0], Interval(TRACE_COLUMNS[h][1])
             if v not in rng:
                 raise CaseError(path, where, f"must be {rng.describe(unit)}, got {cell.strip()!r}")
+            if h == "curve_radius_m":
+                _check_radius(path, where, v)
             if h == "time_s" and rows and not v > rows[-1][header.index("time_s")]:
                 raise CaseError(path, where, f"time must increase, got {cell.strip()!r} after "
                                              f"{rows[-1][header.index('time_s')]:g}")
@@ -363,8 +405,10 @@ def _load_trace(path: Path) -> Duty:
         move_wagon_kg=empty, move_wagon_type=np.zeros(0, dtype=np.int64), move_wagons=empty,
         lim_offset=np.zeros(1, dtype=np.int64), lim_s_m=empty, lim_v_mps=empty,
         grd_offset=np.zeros(1, dtype=np.int64), grd_s_m=empty, grd_permille=empty,
+        crv_offset=np.zeros(1, dtype=np.int64), crv_s_m=empty, crv_radius_m=empty,
         trace_t_s=t.astype(np.float64), trace_v_mps=(v / KMH_PER_MPS).astype(np.float64),
         trace_grade_permille=col.get("grade_permille", np.zeros_like(t)).astype(np.float64),
         trace_wagon_kg=(1000.0 * mass).astype(np.float64),
-        trace_wagon_type=WAGON_TYPES.index(TRACE_DEFAULT_WAGON_TYPE))
+        trace_wagon_type=WAGON_TYPES.index(TRACE_DEFAULT_WAGON_TYPE),
+        trace_curve_radius_m=col.get("curve_radius_m", np.zeros_like(t)).astype(np.float64))
     return Duty(name=path.stem, title=f"measured trace {path.name}", path=path, arrays=arrays)

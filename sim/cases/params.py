@@ -96,6 +96,8 @@ class LocoParams(NamedTuple):
     max_accel_mps2: float
     service_decel_mps2: float
     coast_band_mps: float
+    start_resistance_N_per_kN: float  # starting resistance at standstill (0: none)
+    start_fade_mps: float            # ... gone at this speed (sim.components.vehicle.starting_resistance_N)
 
 
 class AuxParams(NamedTuple):
@@ -125,6 +127,7 @@ class WagonTypes(NamedTuple):
     names: tuple
     resistance_N_per_kN: np.ndarray  # [n_types, 3]
     rotating_mass_coeff: np.ndarray  # [n_types]
+    start_resistance_N_per_kN: float  # starting resistance of every hauled wagon at standstill (0: none)
 
 
 class Vehicle(NamedTuple):

@@ -7,7 +7,11 @@ predictive controller is built on the planned duty and run on the perturbed one.
   a light-engine movement stays light.
 * ``longer_dwells``: every dwell, the first one included, longer by a factor (default +50 %).
 * ``extra_stop``: an unplanned stop (default 120 s) halfway along the longest movement, where the plan
-  has the train running; both halves keep the movement's speed limits, grades and train.
+  has the train running; both halves keep the movement's speed limits, grades, curves and train.
+
+And one model switch in the same form: ``straightened``, the duty with its curves ignored (every radius
+straight), the old behaviour before curve resistance (``sim.components.vehicle.curve_force_N``), for a
+sensitivity run without editing the duty file (where ``track.curve = []`` does the same).
 """
 from __future__ import annotations
 
@@ -63,14 +67,24 @@ def extra_stop(duty: Duty, dwell_s: float = 120.0) -> Duty:
 
     lim_s, lim_v, lim_off = _split_segments(a.lim_offset, a.lim_s_m, a.lim_v_mps, m, s_mid)
     grd_s, grd_v, grd_off = _split_segments(a.grd_offset, a.grd_s_m, a.grd_permille, m, s_mid)
+    crv_s, crv_r, crv_off = _split_segments(a.crv_offset, a.crv_s_m, a.crv_radius_m, m, s_mid)
     arrays = a._replace(
         move_s_end_m=np.concatenate([a.move_s_end_m[:m], [s_mid], a.move_s_end_m[m:]]),
         move_x_start_m=np.concatenate([a.move_x_start_m[:m + 1], [x_mid], a.move_x_start_m[m + 1:]]),
         move_dir=twice(a.move_dir), move_cap_mps=twice(a.move_cap_mps),
         move_dwell_s=twice(a.move_dwell_s, dwell_s), move_wagon_kg=twice(a.move_wagon_kg),
         move_wagon_type=twice(a.move_wagon_type), move_wagons=twice(a.move_wagons),
-        lim_offset=lim_off, lim_s_m=lim_s, lim_v_mps=lim_v, grd_offset=grd_off, grd_s_m=grd_s, grd_permille=grd_v)
+        lim_offset=lim_off, lim_s_m=lim_s, lim_v_mps=lim_v, grd_offset=grd_off, grd_s_m=grd_s, grd_permille=grd_v,
+        crv_offset=crv_off, crv_s_m=crv_s, crv_radius_m=crv_r)
     return _renamed(duty, "extra-stop", f"unplanned {dwell_s:g} s stop at {s_mid:.0f} m", arrays)
+
+
+def straightened(duty: Duty) -> Duty:
+    """The duty on straight track: every curve radius 0, so no curve resistance (module docstring)."""
+    a = duty.arrays
+    return _renamed(duty, "straight", "curves ignored", a._replace(crv_radius_m=np.zeros_like(a.crv_radius_m),
+                                                                   trace_curve_radius_m=np.zeros_like(
+                                                                       a.trace_curve_radius_m)))
 
 
 PERTURBATIONS = {"heavier": heavier_train, "extra-stop": extra_stop, "longer-dwells": longer_dwells}

@@ -243,8 +243,11 @@ class Profile:
     default: object = REQUIRED
     x_range: str = ANY             # the positions' range [m]
     max_length: int = 100000       # breakpoints (a profile every metre of 100 km of track)
+    allow_empty: bool = False      # ``[]`` is a profile without breakpoints (the loader says what it means)
 
     def read(self, path, where, v):
+        if isinstance(v, list) and not v and self.allow_empty:
+            return np.zeros(0), np.zeros(0)
         if not isinstance(v, list) or not v:
             raise CaseError(path, where, f"must be a non-empty list of [x_m, {self.unit}] pairs, got {show(v)}")
         if len(v) > self.max_length:

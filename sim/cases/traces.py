@@ -1,5 +1,5 @@
-"""A measured-looking speed trace made from a simulated run: the run's speed, grade and hauled mass sampled
-every second, with the imperfections a measured shift has.
+"""A measured-looking speed trace made from a simulated run: the run's speed, grade, hauled mass and curve
+radius sampled every second, with the imperfections a measured shift has.
 
 No measured trace of a whole shift ships with the project (``cases/duties/trace_example.csv`` is ten synthetic
 minutes), so the optimisers and controllers are tested on one made from a duty's run (``trace_from_run``):
@@ -14,8 +14,9 @@ minutes), so the optimisers and controllers are tested on one made from a duty's
   trace's convention (wagons only, ``mass_t``), scaled per movement by a random factor within
   ``mass_spread`` (a measured train's mass is known to a few per cent).
 
-The grade is the run's effective grade in the direction of travel. ``write_trace`` writes the CSV that
-``sim.cases.duties.load_duty`` reads (header ``time_s,speed_kmh,grade_permille,mass_t``).
+The grade is the run's effective grade in the direction of travel; the curve radius is the run's at the last
+logged step at or before each sample (a radius is not interpolated). ``write_trace`` writes the CSV that
+``sim.cases.duties.load_duty`` reads (header ``time_s,speed_kmh,grade_permille,mass_t,curve_radius_m``).
 """
 from __future__ import annotations
 
@@ -28,8 +29,8 @@ from sim.units import KMH_PER_MPS
 
 
 def sampled(result, every_s: float = 1.0):
-    """The run's (time [s], speed [km/h], grade [per mille], hauled mass [t]) every ``every_s`` from 0 to the
-    duty's end (not the recharge after it)."""
+    """The run's (time [s], speed [km/h], grade [per mille], hauled mass [t], curve radius [m]) every ``every_s``
+    from 0 to the duty's end (not the recharge after it)."""
     s = result.series
     t_end = float(result.summary()["duration_s"])
     t = np.arange(0.0, t_end + 1e-9, every_s)
@@ -43,7 +44,10 @@ def sampled(result, every_s: float = 1.0):
     mass = np.asarray(s["mass_kg"]) - result.vehicle.loco.mass_kg
     hauled_t = np.interp(t, t_run, np.concatenate([[mass[0]], mass])) / 1000.0
     grade = at("grade_permille", 0.0)
-    return t, v, grade, np.maximum(hauled_t, 0.0)
+    # the radius of the step that ends at or after the sample (its value holds over that step)
+    k = np.minimum(np.searchsorted(np.asarray(s["t_s"]), t, side="left"), len(s["t_s"]) - 1)
+    radius = np.asarray(s["curve_radius_m"])[k]
+    return t, v, grade, np.maximum(hauled_t, 0.0), radius
 
 
 def with_noise(v_kmh, rng, noise_kmh: float):
@@ -81,13 +85,13 @@ def scaled_masses(mass_t, rng, spread: float):
 
 def trace_from_run(result, *, seed: int = 0, noise_kmh: float = 0.4, pauses=(), mass_spread: float = 0.05,
                    every_s: float = 1.0):
-    """The trace's columns (time [s], speed [km/h], grade [per mille], hauled mass [t]) from a simulated run;
-    ``seed`` makes the noise and the masses reproducible."""
+    """The trace's columns (time [s], speed [km/h], grade [per mille], hauled mass [t], curve radius [m]) from a
+    simulated run; ``seed`` makes the noise and the masses reproducible."""
     rng = np.random.default_rng(seed)
-    t, v, grade, mass = sampled(result, every_s)
+    t, v, grade, mass, radius = sampled(result, every_s)
     v = with_noise(v, rng, noise_kmh)
     mass = scaled_masses(mass, rng, mass_spread)
-    return with_pauses([t, v, grade, mass], pauses, every_s)
+    return with_pauses([t, v, grade, mass, radius], pauses, every_s)
 
 
 def write_trace(path, columns) -> Path:
@@ -96,7 +100,7 @@ def write_trace(path, columns) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["time_s", "speed_kmh", "grade_permille", "mass_t"])
-        for t, v, g, m in zip(*columns, strict=True):
-            w.writerow([f"{t:g}", f"{v:.3f}", f"{g:.3f}", f"{m:.2f}"])
+        w.writerow(["time_s", "speed_kmh", "grade_permille", "mass_t", "curve_radius_m"])
+        for t, v, g, m, r in zip(*columns, strict=True):
+            w.writerow([f"{t:g}", f"{v:.3f}", f"{g:.3f}", f"{m:.2f}", f"{r:g}"])
     return path

@@ -34,6 +34,7 @@ from sim.cases.params import (
 )
 from sim.cases.schema import (
     ABSENT,
+    DEFAULTS,
     EFFICIENCY,
     FRACTION,
     NAME,
@@ -83,6 +84,8 @@ RAMP_KW_S = "[0.1, 100000]"    # kW/s: an engine's power ramp; below 0.1 it take
 AUX_KW = "[0, 1000]"           # kW: an auxiliary's power
 CELL_V = "(0, 5]"              # V: every cell chemistry lies below 5 V (NiCd 1.2, LTO 2.3, NMC 3.7, LFP 3.3)
 PRESSURE_BAR = "(0, 20]"       # bar: a brake system's main reservoir runs at 8-10 bar
+START_RESISTANCE = "[0, 30]"   # N/kN at standstill: plain bearings in frost reach 15-20; 0 switches it off
+START_WHY = "0 switches it off; plain bearings in frost reach 15-20 N/kN"
 
 VEHICLE = Table("", [
     Text("name", nonempty=True, kind=NAME),
@@ -98,7 +101,13 @@ VEHICLE = Table("", [
         Num("max_acceleration_mps2", "m/s2", ACCEL_MPS2),
         Num("service_deceleration_mps2", "m/s2", ACCEL_MPS2),
         Num("coast_band_kmh", "km/h", "[0, 50]", why="the speed lost coasting before traction resumes"),
+        Num("starting_resistance_N_per_kN", "N/kN", START_RESISTANCE, default=0.0, why=START_WHY),
+        Num("starting_resistance_fade_kmh", "km/h", "[0.1, 10]", default=1.0,
+            why="the breakaway resistance is gone within the first metres"),
     ]),
+    Table("wagons", [
+        Num("starting_resistance_N_per_kN", "N/kN", START_RESISTANCE, default=0.0, why=START_WHY),
+    ], default=DEFAULTS),
     Table("engine", [
         Text("file", nonempty=True, kind=PATH),
         Num("ramp_up_kW_per_s", "kW/s", RAMP_KW_S),
@@ -245,7 +254,7 @@ def load_vehicle(path) -> Vehicle:
     bat = _battery(v["battery"])
     return Vehicle(name=v["name"], loco=_locomotive(v["locomotive"]), engine=eng, generator=gen,
                    motor=_traction_motor(v["traction_motor"]), battery=bat,
-                   aux=_auxiliaries(v["auxiliaries"], bat), brakes=_brakes(v["brakes"]), wagons=_wagons(),
+                   aux=_auxiliaries(v["auxiliaries"], bat), brakes=_brakes(v["brakes"]), wagons=_wagons(v["wagons"]),
                    dc_nominal_V=v["dc_bus"]["nominal_V"])
 
 
@@ -254,7 +263,9 @@ def _locomotive(lo) -> LocoParams:
         mass_kg=lo["mass_t"] * 1e3, adhesion_mass_kg=lo["adhesion_mass_t"] * 1e3,
         rotating_mass_coeff=lo["rotating_mass_coeff"], resistance_N_per_kN=lo["resistance_N_per_kN"],
         max_speed_mps=lo["max_speed_kmh"] * KMH, max_accel_mps2=lo["max_acceleration_mps2"],
-        service_decel_mps2=lo["service_deceleration_mps2"], coast_band_mps=lo["coast_band_kmh"] * KMH)
+        service_decel_mps2=lo["service_deceleration_mps2"], coast_band_mps=lo["coast_band_kmh"] * KMH,
+        start_resistance_N_per_kN=lo["starting_resistance_N_per_kN"],
+        start_fade_mps=lo["starting_resistance_fade_kmh"] * KMH)
 
 
 def _generator(g) -> GeneratorParams:
@@ -323,7 +334,9 @@ def _brakes(br) -> BrakeParams:
     return BrakeParams(resistor_max_W=br["resistor_max_kW"] * 1e3, regen_min_speed_mps=br["regen_min_speed_kmh"] * KMH)
 
 
-def _wagons() -> WagonTypes:
-    """The wagon types of the duty files, with their resistance and rotating-mass coefficients."""
+def _wagons(w) -> WagonTypes:
+    """The wagon types of the duty files, with their resistance and rotating-mass coefficients, and the
+    starting resistance of the vehicle file's ``wagons`` table ``w`` (the same for every type)."""
     return WagonTypes(names=WAGON_TYPES, resistance_N_per_kN=np.array([WAGON_RESISTANCE[n] for n in WAGON_TYPES]),
-                      rotating_mass_coeff=np.array([WAGON_XI[n] for n in WAGON_TYPES]))
+                      rotating_mass_coeff=np.array([WAGON_XI[n] for n in WAGON_TYPES]),
+                      start_resistance_N_per_kN=w["starting_resistance_N_per_kN"])

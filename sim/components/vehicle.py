@@ -3,6 +3,14 @@
 Specific resistances follow the Czech convention: N per kN of weight, with the speed V in km/h,
 ``r = a + b V + c V^2``; a grade of i per mille adds i N/kN (cases/SOURCES.md#resistance). SI inside:
 forces in N, masses in kg, speeds in m/s.
+
+Beyond the paper's eq. 33 (which has running resistance and grade only) two resistances of the track and
+of a start (cases/SOURCES.md#resistance):
+
+* curve resistance by Roeckl's formula for standard gauge (``curve_resistance_N_per_kN``), on the whole
+  train's weight while the train (a point at the locomotive, as for grades) is in a curve;
+* starting resistance (``starting_resistance_N``): the bearings' and the wheel-rail breakaway resistance of
+  a train starting from rest, largest at standstill and gone above a fade-out speed.
 """
 from sim import xp_numba as xp
 from sim.backend import equation
@@ -21,6 +29,47 @@ def running_resistance_N(v_mps, loco_mass_kg, loco_abc, wagon_mass_kg, wagon_abc
     """Running resistance of locomotive plus wagons [N]: specific resistance times weight in kN."""
     return (G_MPS2 * 1e-3) * (loco_mass_kg * specific_resistance_N_per_kN(v_mps, loco_abc)
                               + wagon_mass_kg * specific_resistance_N_per_kN(v_mps, wagon_abc))
+
+
+@equation
+def starting_resistance_N_per_kN(v_mps, r0_N_per_kN, fade_mps):
+    """Specific starting resistance [N/kN]: ``r0`` at standstill, falling linearly to 0 at the fade-out speed
+    ``fade_mps`` [m/s] (> 0) and 0 above it: r_s = r0 max(0, 1 - v / v_f). The linear fade is an estimate
+    (cases/SOURCES.md#resistance): the breakaway resistance is gone once the lubricant film and the wheels'
+    contact patches have re-formed, within the first metre."""
+    return r0_N_per_kN * xp.fmax(0.0, 1.0 - v_mps / fade_mps)
+
+
+@equation
+def starting_resistance_N(v_mps, loco_mass_kg, loco_r0, wagon_mass_kg, wagon_r0, fade_mps):
+    """Starting resistance of locomotive plus wagons [N] (``starting_resistance_N_per_kN`` times each one's
+    weight in kN); ``loco_r0``, ``wagon_r0`` [N/kN] at standstill."""
+    return (G_MPS2 * 1e-3) * (loco_mass_kg * starting_resistance_N_per_kN(v_mps, loco_r0, fade_mps)
+                              + wagon_mass_kg * starting_resistance_N_per_kN(v_mps, wagon_r0, fade_mps))
+
+
+@equation
+def curve_resistance_N_per_kN(radius_m):
+    """Specific curve resistance [N/kN] of a standard-gauge train in a curve of radius ``radius_m`` [m], by
+    Roeckl's formula (as given in D. Wende, "Fahrdynamik des Schienenverkehrs", Teubner, Wiesbaden 2003, section on
+    curve resistance; cases/SOURCES.md#resistance):
+
+        r_c = 650 / (R - 55)   for R >= 300 m,
+        r_c = 500 / (R - 30)   for R <  300 m;
+
+    a radius of 0 is straight track (r_c = 0). The two branches are separate empirical fits and do not meet
+    at 300 m (2.65 N/kN above, 1.85 N/kN just below); the formula is used as published. Radii below 100 m
+    are refused by the duty loader (``sim.cases.duties``), so the second branch stays far from its pole."""
+    wide = 650.0 / (xp.fmax(radius_m, 300.0) - 55.0)
+    tight = 500.0 / (xp.fmax(radius_m, 100.0) - 30.0)
+    return xp.if_else(radius_m <= 0.0, 0.0, xp.if_else(radius_m >= 300.0, wide, tight))
+
+
+@equation
+def curve_force_N(mass_kg, radius_m):
+    """Curve resistance [N] of a train of ``mass_kg`` in a curve of radius ``radius_m`` (0: straight): Roeckl's
+    specific resistance times the train's weight in kN."""
+    return G_MPS2 * 1e-3 * mass_kg * curve_resistance_N_per_kN(radius_m)
 
 
 @equation

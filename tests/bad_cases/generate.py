@@ -33,6 +33,7 @@ title = "Three moves on a yard track"
 [track]
 grade = [[0.0, 0.0], [400.0, 1.5]]
 speed_limit = [[0.0, 20.0], [300.0, 25.0]]
+curve = [[200.0, 190.0], [260.0, 0.0]]
 
 [start]
 position_m = 100.0
@@ -159,7 +160,7 @@ CASES_ = [
     ("efficiency_above_one", "map", "1700,1886.0,307.1,", "1700,1886.0,70.0,", "line 10.bsfc[200.0 Nm]",
      "got '70.0'"),
     ("full_load_beyond_torque_axis", "map", "1200,2102.0,", "1200,2200.0,", "line 5.maxtrq_Nm", "got '2200.0'"),
-    ("header_renamed", "map", "rpm,maxtrq_Nm,", "speed,maxtrq_Nm,", "line 3", "got 'speed,maxtrq_Nm,200.0"),
+    ("header_renamed", "map", "rpm,maxtrq_Nm,", "speed,maxtrq_Nm,", "line 3", "got speed,maxtrq_Nm,..."),
     # ---- duty files
     ("unknown_key", "duty", "dwell_s = 30.0", "dwel_s = 30.0", "move[0].dwel_s", "did you mean 'dwell_s'"),
     ("dwell_negative", "duty", "dwell_s = 300.0", "dwell_s = -300.0", "move[1].dwell_s", "got -300.0"),
@@ -288,6 +289,19 @@ CASES_ = [
     ("time_absurd", "trace", "\n9,0.00,0.0,270", "\n1e9,0.00,0.0,270", "line 11.time_s", "got '1e9'"),
     ("speed_absurd", "trace", "\n4,3.78,", "\n4,1000,", "line 6.speed_kmh", "got '1000'"),
     ("mass_absurd", "trace", "\n6,2.52,0.0,270", "\n6,2.52,0.0,1e9", "line 8.mass_t", "got '1e9'"),
+    # curve radii (sim.cases.duties: 0 straight, else 100 m to 100 km) and starting resistance
+    ("curve_radius_too_tight", "duty", "[[200.0, 190.0],", "[[200.0, 50.0],", "track.curve[0][1]", "got 50.0"),
+    ("curve_radius_negative", "duty", "[[200.0, 190.0],", "[[200.0, -190.0],", "track.curve[0][1]", "got -190.0"),
+    ("curve_radius_in_km", "duty", "[[200.0, 190.0],", "[[200.0, 1.9e5],", "track.curve[0][1]", "got 190000.0"),
+    ("curve_positions_not_increasing", "duty", "[260.0, 0.0]]", "[150.0, 0.0]]", "track.curve[1][0]",
+     "got 150.0 after 200.0"),
+    ("curve_not_a_pair", "duty", "[[200.0, 190.0],", "[[200.0, 190.0, 30.0],", "track.curve[0]",
+     "got [200.0, 190.0, 30.0]"),
+    ("curve_not_a_list", "duty", "curve = [[200.0, 190.0], [260.0, 0.0]]", 'curve = "190 m"', "track.curve",
+     "got '190 m'"),
+    ("curve_radius_too_tight", "trace", "time_s,speed_kmh,grade_permille,mass_t\n0,0.00,0.0,0",
+     "time_s,speed_kmh,curve_radius_m,mass_t\n0,0.00,50.0,0", "line 2.curve_radius_m", "got 50.0"),
+
     ("not_utf8", "trace", b"\n7,1.26,0.0,270", b"\n7,1.26,0.0,27\xa00", "file", "byte 0xa0 on line 9"),
 ]
 
