@@ -254,10 +254,12 @@ def test_the_starting_resistance_acts_on_the_start_only(loco744, tmp_path):
     374 * 9.81 * 1.0 = 3669 N above the running resistance, steps at or above 1 km/h nothing, and a train braking
     to a stop none (it is a breakaway resistance); the energy balance still closes (1e-9)."""
     duty = write_duty(tmp_path, CURVE_DUTY.replace("curve = [[300.0, 500.0], [500.0, 0.0]]\n", ""))
-    lo = loco744.loco._replace(start_resistance_N_per_kN=1.0, start_fade_mps=1.0 / 3.6)
-    veh = loco744._replace(loco=lo, wagons=loco744.wagons._replace(start_resistance_N_per_kN=1.0))
-    with_start = simulate(veh, duty, Conventional())
-    plain = simulate(loco744, duty, Conventional())
+    def with_r0(r0):
+        lo = loco744.loco._replace(start_resistance_N_per_kN=r0, start_fade_mps=1.0 / 3.6)
+        return loco744._replace(loco=lo, wagons=loco744.wagons._replace(start_resistance_N_per_kN=r0))
+    lo = with_r0(1.0).loco
+    with_start = simulate(with_r0(1.0), duty, Conventional())
+    plain = simulate(with_r0(0.0), duty, Conventional())   # the switch: the model without it
     s, p = with_start.series, plain.series
     first = np.flatnonzero((s["v_mps"] > 0) & (np.concatenate([[0.0], s["v_mps"][:-1]]) == 0.0))
     assert len(first) == 2

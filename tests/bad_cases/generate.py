@@ -90,6 +90,14 @@ CASES_ = [
     ("mass_nan", "vehicle", "mass_t = 74 ", "mass_t = nan ", "locomotive.mass_t", "got nan"),
     ("adhesion_above_mass", "vehicle", "adhesion_mass_t = 74 ", "adhesion_mass_t = 80 ",
      "locomotive.adhesion_mass_t", "got 80"),
+    ("starting_resistance_negative", "vehicle", "starting_resistance_N_per_kN = 1.0   # estimate",
+     "starting_resistance_N_per_kN = -1.0   # estimate", "locomotive.starting_resistance_N_per_kN", "got -1.0"),
+    ("starting_fade_zero", "vehicle", "starting_resistance_fade_kmh = 1.0", "starting_resistance_fade_kmh = 0.0",
+     "locomotive.starting_resistance_fade_kmh", "got 0.0"),
+    ("wagon_starting_resistance_in_N", "vehicle",
+     "starting_resistance_N_per_kN = 1.0   # estimate (SOURCES.md#starting-resistance): roller",
+     "starting_resistance_N_per_kN = 1000.0   # estimate (SOURCES.md#starting-resistance): roller",
+     "wagons.starting_resistance_N_per_kN", "got 1000.0"),
     ("resistance_two_terms", "vehicle", "[2.5, 0.0, 0.0006]", "[2.5, 0.0006]",
      "locomotive.resistance_N_per_kN", "got [2.5, 0.0006]"),
     ("efficiency_above_one", "vehicle", "rated_efficiency = 0.95 ", "rated_efficiency = 1.05 ",
@@ -289,7 +297,7 @@ CASES_ = [
     ("time_absurd", "trace", "\n9,0.00,0.0,270", "\n1e9,0.00,0.0,270", "line 11.time_s", "got '1e9'"),
     ("speed_absurd", "trace", "\n4,3.78,", "\n4,1000,", "line 6.speed_kmh", "got '1000'"),
     ("mass_absurd", "trace", "\n6,2.52,0.0,270", "\n6,2.52,0.0,1e9", "line 8.mass_t", "got '1e9'"),
-    # curve radii (sim.cases.duties: 0 straight, else 100 m to 100 km) and starting resistance
+    # curve radii (sim.cases.duties: 0 straight, else 100 m to 100 km)
     ("curve_radius_too_tight", "duty", "[[200.0, 190.0],", "[[200.0, 50.0],", "track.curve[0][1]", "got 50.0"),
     ("curve_radius_negative", "duty", "[[200.0, 190.0],", "[[200.0, -190.0],", "track.curve[0][1]", "got -190.0"),
     ("curve_radius_in_km", "duty", "[[200.0, 190.0],", "[[200.0, 1.9e5],", "track.curve[0][1]", "got 190000.0"),
