@@ -43,15 +43,28 @@ class FuelLines(NamedTuple):
 
 
 def max_torque_from_Nm(eng, omega, delta):
-    """The largest full-load torque (eq. 2) at any speed from ``omega - delta`` up [N m]. Eq. 2 limits the
-    torque at the step's START speed; an engine that gained speed in the step started at most ``delta``
-    slower (its torque, hence its speed gain, is within the full-load torque), one that lost speed started
-    faster."""
-    fine = np.linspace(max(float(omega[0]) - delta, 0.0), float(omega[-1]), 8 * len(omega))
-    m = on(eng_eq.max_torque_Nm, xp_numpy)(fine, eng)
-    above = np.maximum.accumulate(m[::-1])[::-1]          # max over fine[i:]
-    i = np.clip(np.searchsorted(fine, omega - delta - (fine[1] - fine[0])), 0, len(fine) - 1)
-    return above[i]
+    """An upper estimate of the largest full-load torque (eq. 2) at any speed from ``omega - delta`` up to the
+    top of ``omega`` [N m]. Eq. 2 limits the torque at the step's START speed; an engine that gained speed in
+    the step started at most ``delta`` slower (its torque, hence its speed gain, is within the full-load
+    torque), one that lost speed started faster.
+
+    Eq. 2 is ``min(L(omega), P_cap / omega)``, ``L`` the map's curve (piecewise linear with its kinks at the
+    map's speeds) and the cap falling with speed. On a cell of a grid that holds the map's speeds, ``L`` is
+    linear, so at most the larger of its ends, and the cap at most its value at the cell's left end: the
+    least of the two bounds eq. 2 on the cell. The estimate for ``omega_i`` is the largest such bound over
+    the cells from the one holding ``omega_i - delta`` up."""
+    lo, hi = max(float(omega[0]) - delta, 0.0), float(omega[-1])
+    w_map = eng.maxtrq_speed_radps
+    fine = np.union1d(np.linspace(lo, hi, 8 * len(omega)), w_map[(w_map > lo) & (w_map < hi)])
+    curve = np.interp(fine, w_map, eng.maxtrq_Nm)                 # L: eq. 2's interp1 (clamped at the ends)
+    cap = eng.full_load_power_cap_W / np.maximum(fine, 1.0)      # eq. 2's cap (its floor at 1 rad/s)
+    eq2 = on(eng_eq.max_torque_Nm, xp_numpy)(fine, eng)
+    if not np.allclose(np.minimum(curve, cap), eq2, rtol=1e-12, atol=0.0):
+        raise ValueError("max_torque_from_Nm no longer mirrors eq. 2 (sim.components.engine.max_torque_Nm)")
+    cell = np.minimum(np.maximum(curve[:-1], curve[1:]), cap[:-1])   # eq. 2 on [fine[k], fine[k+1]] is below
+    above = np.maximum.accumulate(cell[::-1])[::-1]                  # max over cells k and up
+    k = np.clip(np.searchsorted(fine, omega - delta, side="right") - 1, 0, len(cell) - 1)
+    return above[k]
 
 
 def fuel_dc_curve(eng, gen, dt_s, speeds=SPEEDS, powers=POWERS):
@@ -64,8 +77,9 @@ def fuel_dc_curve(eng, gen, dt_s, speeds=SPEEDS, powers=POWERS):
     torque slope; checked) so the fuel on the segment is at least ``fuel(omega, T_{i+1})``, which is linear
     in ``omega`` within a cell of the bilinear map: its least value on the segment is at one of its ends,
     because the map's own speeds are grid speeds. (2) A segment can hold a step only if ``T_{i+1}`` is
-    within the full-load torque reachable at its lower end (``max_torque_from_Nm``, falling with speed), so
-    the others are left out. (3) F rises with P (T rises with P at every speed, and fewer segments are
+    within the full-load torque reachable at its lower end (``max_torque_from_Nm``, an upper estimate of
+    eq. 2 over every start speed the step may have had, the rated-power cap included), so the others are
+    left out. (3) F rises with P (T rises with P at every speed, and fewer segments are
     feasible), so on ``[P_k, P_{k+1}]`` it is at least its value at ``P_k``: the grid values, each taken
     as the least of itself and its left neighbour, are the corners of a staircase below F, and the convex
     envelope of the corners is below the staircase. A speed below idle is no better: the map is clamped

@@ -20,6 +20,7 @@ from ems.studies.plots import decimate, save_figure
 from sim import xp_numpy
 from sim.backend import on as on_backend
 from sim.components import battery as bat_eq
+from sim.components import engine as eng_eq
 from sim.components import generator as gen_eq
 
 COLOURS = {"conventional": "tab:gray", "diesel-preferred": "tab:orange", "battery-preferred": "tab:green",
@@ -138,7 +139,7 @@ def bsfc_grid(engine, n_speed=120, n_torque=120):
     """BSFC [g/kWh] of the engine's fuel map on a grid (NaN above the full-load torque): speeds [rpm],
     torques [N m], bsfc [n_torque, n_speed] for a contour plot."""
     w = np.linspace(engine.fuel_speed_radps[0], engine.fuel_speed_radps[-1], n_speed)
-    m_max = np.interp(w, engine.maxtrq_speed_radps, engine.maxtrq_Nm)
+    m_max = on_backend(eng_eq.max_torque_Nm, xp_numpy)(w, engine)   # eq. 2, the rated-power cap included
     m = np.linspace(0.05 * m_max.max(), m_max.max(), n_torque)
     rate = np.empty((n_torque, n_speed))
     for j in range(n_speed):  # bilinear on the map: speed first, then torque
@@ -174,8 +175,9 @@ def engine_points(path, duty, series, engines: dict):
         cs = ax.contour(rpm, trq, bsfc, levels=lo * np.array([1.01, 1.03, 1.06, 1.1, 1.2, 1.35, 1.6, 2.0, 3.0]),
                         colors="0.55", linewidths=0.7)
         ax.clabel(cs, fontsize=6, fmt="%.0f")
-        w = eng.maxtrq_speed_radps
-        ax.plot(w * RPM_PER_RADPS, eng.maxtrq_Nm, color="black", lw=1.3, label="full-load torque")
+        w = np.linspace(eng.idle_speed_radps, eng.max_speed_radps, 200)
+        ax.plot(w * RPM_PER_RADPS, on_backend(eng_eq.max_torque_Nm, xp_numpy)(w, eng), color="black", lw=1.3,
+                label="full-load torque")
         w_line, m_line = operating_line_torque_Nm(vehicle)
         ax.plot(w_line * RPM_PER_RADPS, m_line, color="0.2", ls="--", lw=1.0, label="optimal operating line (Fig. 12)")
         for s in strategies:

@@ -36,6 +36,7 @@ from sim.cases.schema import (
     DEFAULTS,
     NAME,
     PATH,
+    Choice,
     Int,
     Num,
     Table,
@@ -75,6 +76,9 @@ ENGINE = Table("", [
     Text("name", nonempty=True, kind=NAME),
     Text("source", default=""),
     Num("rated_power_kW", "kW", "[10, 10000]"),
+    # "capped_at_rated_power": eq. 2's torque at most rated power / speed; "map": the scaled map's curve alone
+    # (the behaviour before issue 18, where a scaled curve with a power bulge exceeds the rating)
+    Choice("full_load", ("capped_at_rated_power", "map"), default="capped_at_rated_power"),
     Num("rated_speed_rpm", "rpm", ENGINE_RPM),
     Num("idle_speed_rpm", "rpm", ENGINE_RPM),
     Num("max_speed_rpm", "rpm", ENGINE_RPM),
@@ -349,6 +353,7 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
     return name, EngineParams(
         rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
         inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,
+        full_load_power_cap_W=rated_W if e["full_load"] == "capped_at_rated_power" else math.inf,
         displacement_m3=displacement, stroke_m=stroke, fmep_const_Pa=c0, fmep_pmax_coeff=c1,
         fmep_cm_Pa_per_mps=c2, fmep_cm2_Pa_per_mps2=c3, peak_pressure_Pa=boost * pmax_na,
         fuel_speed_radps=omega, fuel_torque_Nm=trq, fuel_rate_kgps=table,

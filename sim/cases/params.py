@@ -22,6 +22,7 @@ class EngineParams(NamedTuple):
     inertia_kgm2: float            # engine + coupled generator rotor (eq. 1: "J including connected load")
     maxtrq_speed_radps: np.ndarray  # eq. 2 look-up table
     maxtrq_Nm: np.ndarray
+    full_load_power_cap_W: float   # eq. 2's torque is at most this / omega (the rating); inf: the map's curve
     displacement_m3: float
     stroke_m: float
     fmep_const_Pa: float           # Chen-Flynn friction: fmep = c0 + c1 * p_max + c2 * c_m + c3 * c_m^2

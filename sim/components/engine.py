@@ -13,6 +13,11 @@ Calculation steps of one simulation step (section IV.C):
 Powers of the step are taken at the mean speed ``(omega(k-1) + omega(k)) / 2``, so that
 ``M_dyn * omega_mean * dt`` is exactly the change of the rotor's kinetic energy.
 
+Full-load torque (eq. 2): the map's curve scaled to the engine's rating, capped at the rated power
+(``full_load = "capped_at_rated_power"`` in the engine file): the C15 truck curve the maps are scaled from
+has a power bulge below rated speed (the 3508 scaled from it reached 1004 kW at about 1600 rpm against its
+970 kW rating, paper Table I), which a rail rating does not give.
+
 Friction torque is an empirical Chen-Flynn correlation (the paper's [7] is not available): friction
 mean effective pressure ``fmep = c0 + c1 p_max + c2 c_m + c3 c_m^2`` with the mean piston speed
 ``c_m = stroke * omega / pi`` and the peak pressure proportional to the boost factor; torque
@@ -30,8 +35,11 @@ from sim.backend import equation
 
 @equation
 def max_torque_Nm(omega_radps, p):
-    """Eq. 2: full-load torque curve [N m]."""
-    return xp.interp1(omega_radps, p.maxtrq_speed_radps, p.maxtrq_Nm)
+    """Eq. 2: full-load torque curve [N m]: the map's curve, capped at the rated power,
+    ``min(M_map(omega), P_cap / omega)`` (``P_cap`` infinite: the map's curve alone; the speed under the
+    division is floored at 1 rad/s, where the cap is far above any map)."""
+    return xp.fmin(xp.interp1(omega_radps, p.maxtrq_speed_radps, p.maxtrq_Nm),
+                   p.full_load_power_cap_W / xp.fmax(omega_radps, 1.0))
 
 
 @equation
