@@ -36,6 +36,7 @@ from sim.cases.schema import (
     DEFAULTS,
     NAME,
     PATH,
+    REQUIRED,
     Choice,
     Int,
     Num,
@@ -100,7 +101,16 @@ ENGINE = Table("", [
         Num("fmep_per_piston_speed2_bar_s2_per_m2", "bar s2/m2", "[0, 0.1]", default=0.0009),
         Num("peak_pressure_naturally_aspirated_bar", "bar", "[10, 300]", default=70.0),
     ], default=DEFAULTS),
-    Table("fuel_map", [Text("file", nonempty=True, kind=PATH), Text("source", default="")]),
+    Table("fuel_map", [
+        Text("file", nonempty=True, kind=PATH),
+        Text("source", default=""),
+        # the fuel between zero torque and the map's first column (``build_fuel_map``): "willans" the Willans
+        # line fitted at each speed to the map's low-load columns; "friction_scaled" the idle fuel scaled by
+        # the friction power (the behaviour before issue 18)
+        Choice("low_load", ("willans", "friction_scaled"), default="willans"),
+        Num("willans_max_load", "", "(0, 1]", default=0.5,
+            why="the share of each speed's full-load torque up to which the map's columns are fitted"),
+    ], default=REQUIRED),
 ])
 
 
@@ -226,9 +236,37 @@ def _check_row_bsfc(path, n, row, header, torque, mt, b, min_bsfc, lhv_MJ_per_kg
 
 # ---- the fuel map and the operating line ------------------------------------------------------------
 
+class WillansFit(NamedTuple):
+    """The Willans lines of a fuel map, one per speed row: ``fuel = a + b P`` (``P`` brake power) fitted by
+    least squares to the row's columns up to a share of its full-load torque."""
+    intercept_kgps: np.ndarray    # a per row, the no-load fuel of the fit (before the idle anchoring)
+    slope_kg_per_J: np.ndarray    # b per row (1 / (b LHV) is the marginal efficiency)
+    columns: np.ndarray           # how many of the map's columns each row's fit used
+    residual_rel: float           # the largest |fit - map| / map over the fitted cells
+    idle_fit_kgps: float          # the fit's no-load fuel at idle speed (interpolated between rows)
+    anchor: float                 # the case file's idle fuel over ``idle_fit_kgps``
+
+
+def willans_fit(omega, trq, mt, rate, *, max_load, idle_w, idle_fuel_kgps) -> WillansFit:
+    """Willans lines of the fuel-rate table ``rate`` [kg/s] (rows: speeds ``omega`` [rad/s] with full-load
+    torques ``mt``; columns: torques ``trq`` > 0), each fitted to the row's columns at or below ``max_load``
+    times its full-load torque (at least its first two)."""
+    a, b, k, worst = np.empty(len(omega)), np.empty(len(omega)), np.empty(len(omega), dtype=int), 0.0
+    for i, w in enumerate(omega):
+        cols = max(int(np.sum(trq <= max_load * mt[i] + 1e-9)), 2)
+        p = trq[:cols] * w
+        b[i], a[i] = np.polyfit(p, rate[i, :cols], 1)
+        k[i] = cols
+        worst = max(worst, float(np.max(np.abs(a[i] + b[i] * p - rate[i, :cols]) / rate[i, :cols])))
+    idle_fit = float(np.interp(idle_w, omega, a))
+    return WillansFit(a, b, k, worst, idle_fit, idle_fuel_kgps / idle_fit if idle_fit > 0.0 else math.inf)
+
+
 def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle_rpm, idle_fuel_kgps,
-                   friction_power_W):
+                   friction_power_W, low_load="willans", willans_max_load=0.5):
     """Fuel-rate table [kg/s] on (speed [rad/s], torque [N m]) from a BSFC map scaled in speed and torque.
+    Returns ``(omega, torque axis with 0 first, table, full-load speeds, full-load torques, WillansFit or
+    None)``.
 
     * BSFC shape kept; torques and speeds multiplied by the scales (a rating of another power/speed);
     * cells above the full-load torque are filled with the BSFC of the last valid cell of the row
@@ -236,11 +274,21 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
       interpolation at the limit free of holes);
     * a row at idle speed if the map starts above it: the lowest row's BSFC held (fuel rate in
       proportion to speed);
-    * a zero-torque column (no-load fuel): Willans' model, the fuel that overcomes friction,
-      proportional to the friction power ``friction_power_W(omega)`` and equal to ``idle_fuel_kgps``
-      at idle speed. (Extrapolating the part-load map to zero torque instead gives a no-load fuel
-      almost flat in speed, which makes high speeds look cheapest at low power; the map's part load
-      is itself an estimate.) It is kept below the map's first column so that fuel rises with torque.
+    * a zero-torque column, the no-load fuel, which with the first column sets the fuel at low load (the
+      table is bilinear: linear in torque, hence in brake power, between them at each speed):
+
+      ``low_load = "willans"``: the Willans line (fuel rate linear in brake power at each speed; Heywood,
+      Internal Combustion Engine Fundamentals, McGraw-Hill 1988, sec. 2.4) fitted by least squares at each
+      speed row to the map's own columns up to ``willans_max_load`` of the row's full-load torque
+      (``willans_fit``; the paper's ten manufacturer points of the 3508 are not in its text). Its intercept
+      is the no-load fuel at that speed; one factor for all speeds (``WillansFit.anchor``) makes it the
+      engine file's idle fuel at idle speed, so the fit sets the no-load fuel's shape over speed and the
+      slope at low load, the file's idle figure its level. The segment from the intercept to the first
+      column is the fitted line within the fit's residual (and the anchoring's shift at zero load).
+
+      ``low_load = "friction_scaled"`` (the behaviour before issue 18): the idle fuel scaled in proportion
+      to the friction power ``friction_power_W(omega)`` (Willans' reading of the intercept as the fuel that
+      overcomes friction, with the friction model's speed dependence), kept below 90 % of the first column.
     """
     speed = rpm * speed_scale
     trq = torque * torque_scale
@@ -255,11 +303,17 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
         mt = np.concatenate([[mt[0]], mt])
     omega = speed * RPM
     rate = b * 1e-3 / J_PER_KWH * trq[None, :] * omega[:, None]  # g/kWh * W -> kg/s
-    pf = friction_power_W(omega)
-    zero = idle_fuel_kgps * pf / np.interp(idle_rpm * RPM, omega, pf)
-    zero = np.minimum(zero, 0.9 * rate[:, 0])
+    fit = None
+    if low_load == "willans":
+        fit = willans_fit(omega, trq, mt, rate, max_load=willans_max_load, idle_w=idle_rpm * RPM,
+                          idle_fuel_kgps=idle_fuel_kgps)
+        zero = fit.anchor * fit.intercept_kgps
+    else:
+        pf = friction_power_W(omega)
+        zero = idle_fuel_kgps * pf / np.interp(idle_rpm * RPM, omega, pf)
+        zero = np.minimum(zero, 0.9 * rate[:, 0])
     table = np.hstack([zero[:, None], rate])
-    return omega, np.concatenate([[0.0], trq]), table, omega.copy(), mt
+    return omega, np.concatenate([[0.0], trq]), table, omega.copy(), mt, fit
 
 
 def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed=300):
@@ -288,12 +342,27 @@ def operating_line(eng: EngineParams, gen: GeneratorParams, n_power=200, n_speed
     return powers, np.maximum.accumulate(speeds)
 
 
-def _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps):
-    """The idle fuel must be what the model uses: ``build_fuel_map`` keeps the no-load fuel below 90 % of the
-    map's fuel at its first torque column, and an idle fuel above that would be cut without a word."""
+def _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps, fit):
+    """The idle fuel must be what the model uses, and the fuel must rise with torque from the no-load column.
+    ``friction_scaled``: ``build_fuel_map`` keeps the no-load fuel below 90 % of the map's fuel at its first
+    torque column, and an idle fuel above that would be cut without a word. ``willans``: the fit's intercept
+    must be positive at every speed (a line through the low-load points that meets zero power below zero fuel
+    is no Willans line) and the anchored no-load fuel below the first column."""
+    first_lph = float(np.interp(idle_w, omega, table[:, 1])) / (e["fuel_density_kg_per_l"] / S_PER_H)
+    if fit is not None:
+        if not np.all(fit.intercept_kgps > 0.0):
+            i = int(np.argmin(fit.intercept_kgps))
+            raise CaseError(path, "fuel_map.low_load", f"\"willans\": the line fitted to the map's low-load columns "
+                                                       f"at {omega[i] / RPM:.0f} rpm meets zero power at "
+                                                       f"{fit.intercept_kgps[i] * 3600:.2f} kg/h: no Willans line")
+        if not np.all(table[:, 0] < table[:, 1]):
+            raise CaseError(path, "idle_fuel_lph", f"with fuel_map.low_load = \"willans\" the no-load fuel (the fit "
+                                                   f"scaled to the idle fuel) must stay below the map's first torque "
+                                                   f"column at every speed (at idle {trq[1]:.0f} N m: {first_lph:.2f} "
+                                                   f"l/h), got {show(e['idle_fuel_lph'])}")
+        return
     at_idle = float(np.interp(idle_w, omega, table[:, 0]))
     if at_idle < idle_fuel_kgps * (1.0 - 1e-9):
-        first_lph = float(np.interp(idle_w, omega, table[:, 1])) / (e["fuel_density_kg_per_l"] / S_PER_H)
         raise CaseError(path, "idle_fuel_lph", f"must be below 90 % of the fuel map's fuel at idle speed and its first "
                                                f"torque column ({trq[1]:.0f} N m: {first_lph:.2f} l/h), which the "
                                                f"no-load fuel is kept under, got {show(e['idle_fuel_lph'])}")
@@ -346,10 +415,12 @@ def load_engine(path, *, inertia_extra_kgm2=0.0, ramp_up_Wps, ramp_down_Wps):
         raise CaseError(path, "friction", f"gives no friction at idle speed ({idle_friction_W:g} W): the no-load fuel "
                                           f"is made in proportion to the friction power; got every term 0")
     idle_fuel_kgps = idle_fuel * density / 1000.0 / S_PER_H
-    omega, trq, table, mt_w, mt = build_fuel_map(
+    fm = e["fuel_map"]
+    omega, trq, table, mt_w, mt, fit = build_fuel_map(
         rpm, maxtrq, torque, bsfc, speed_scale=speed_scale, torque_scale=torque_scale, idle_rpm=idle_w / RPM,
-        idle_fuel_kgps=idle_fuel_kgps, friction_power_W=friction_power_W)
-    _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps)
+        idle_fuel_kgps=idle_fuel_kgps, friction_power_W=friction_power_W, low_load=fm["low_load"],
+        willans_max_load=fm["willans_max_load"])
+    _check_idle_fuel(path, e, omega, trq, table, idle_w, idle_fuel_kgps, fit)
     return name, EngineParams(
         rated_power_W=rated_W, rated_speed_radps=rated_w, idle_speed_radps=idle_w, max_speed_radps=max_w,
         inertia_kgm2=inertia + inertia_extra_kgm2, maxtrq_speed_radps=mt_w, maxtrq_Nm=mt,

@@ -24,8 +24,11 @@ mean effective pressure ``fmep = c0 + c1 p_max + c2 c_m + c3 c_m^2`` with the me
 ``M_f = fmep V_d / (4 pi)`` for a four-stroke engine.
 
 Fuel: the BSFC map times power gives a fuel-rate map [kg/s] over speed and torque >= 0 whose zero
-torque column is the idle (no-load) consumption; between zero torque and the friction floor the fuel
-falls linearly to zero (Willans line; motoring with fuel cut below that).
+torque column is the no-load consumption (``sim.cases.engines.build_fuel_map``: the intercept of the
+Willans line fitted at each speed to the map's low-load columns, scaled to the engine file's idle fuel at
+idle speed); the table is bilinear, so between zero torque and the first column the fuel is linear in brake
+power at each speed. Between zero torque and the friction floor the fuel falls linearly to zero (motoring
+with fuel cut below that).
 """
 import math
 

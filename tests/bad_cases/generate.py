@@ -159,7 +159,7 @@ CASES_ = [
     ("efficiency_above_one", "map", "1700,1886.0,307.1,", "1700,1886.0,70.0,", "line 10.bsfc[200.0 Nm]",
      "got '70.0'"),
     ("full_load_beyond_torque_axis", "map", "1200,2102.0,", "1200,2200.0,", "line 5.maxtrq_Nm", "got '2200.0'"),
-    ("header_renamed", "map", "rpm,maxtrq_Nm,", "speed,maxtrq_Nm,", "line 3", "got 'speed,maxtrq_Nm,200.0"),
+    ("header_renamed", "map", "rpm,maxtrq_Nm,", "speed,maxtrq_Nm,", "line 3", "got speed,maxtrq_Nm,..."),
     # ---- duty files
     ("unknown_key", "duty", "dwell_s = 30.0", "dwel_s = 30.0", "move[0].dwel_s", "did you mean 'dwell_s'"),
     ("dwell_negative", "duty", "dwell_s = 300.0", "dwell_s = -300.0", "move[1].dwell_s", "got -300.0"),
@@ -255,7 +255,7 @@ CASES_ = [
     ("idle_fuel_absurd", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 1e9 ", "idle_fuel_lph",
      "got 1000000000.0"),
     ("idle_fuel_above_the_map", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 20.0 ", "idle_fuel_lph",
-     "must be below 90 % of the fuel map's fuel at idle speed"),
+     "must stay below the map's first torque column"),
     ("bore_in_m", "engine", "bore_mm = 137 ", "bore_mm = 0.137 ", "bore_mm", "got 0.137"),
     ("cylinders_absurd", "engine", "cylinders = 6 ", "cylinders = 1000 ", "cylinders", "got 1000"),
     ("rated_speed_overflows", "engine", "rated_speed_rpm = 2100 ", "rated_speed_rpm = 1e300 ", "rated_speed_rpm",
