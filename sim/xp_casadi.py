@@ -22,6 +22,7 @@ sqrt = ca.sqrt
 fmin = ca.fmin
 fmax = ca.fmax
 fabs = ca.fabs
+power = ca.power
 
 
 def if_else(cond, a, b):

@@ -31,6 +31,11 @@ def fabs(x):
 
 
 @jit
+def power(x, y):
+    return math.pow(x, y)
+
+
+@jit
 def if_else(cond, a, b):
     return a if cond else b
 

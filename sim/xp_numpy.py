@@ -10,6 +10,7 @@ sqrt = np.sqrt
 fmin = np.fmin
 fmax = np.fmax
 fabs = np.abs
+power = np.power
 
 
 def if_else(cond, a, b):

@@ -29,6 +29,10 @@ def cases_for(v):
     w_e = lambda: U(e.idle_speed_radps, e.max_speed_radps)  # noqa: E731
     w_m = lambda: U(0.0, 300.0)  # noqa: E731
     abc = v.loco.resistance_N_per_kN
+    # a wound-field alternator on the hybrid's rating (the 744's shares): its engine runs above the generator's
+    # rated speed, so the flux-weakened range (flux < 1) is sampled too
+    gw = g._replace(noload_loss_W=0.2 * g.noload_loss_W, iron_loss_W=0.4 * g.noload_loss_W,
+                    excitation_loss_W=0.4 * g.noload_loss_W, reactance_pu=2.0, rated_sin_phi=0.436, bus_flux_pu=1.0)
     return [
         (vehicle.specific_resistance_N_per_kN, lambda: (U(0, 25), abc)),
         (vehicle.running_resistance_N, lambda: (U(0, 25), 74e3, abc, U(0, 2e6), v.wagons.resistance_N_per_kN[1])),
@@ -58,6 +62,12 @@ def cases_for(v):
         (generator.electric_power_W, lambda: (w_e(), U(-500, 2600), g)),
         (generator.efficiency, lambda: (w_e(), U(100, 2600), g)),
         (generator.torque_for_power_Nm, lambda: (w_e(), U(-2e4, 3.5e5), g)),
+        (generator.flux_pu, lambda: (w_e(), gw)),
+        (generator.loss_coefficients, lambda: (w_e(), gw)),
+        (generator.loss_W, lambda: (w_e(), U(-500, 2600), gw)),
+        (generator.electric_power_W, lambda: (w_e(), U(-500, 2600), gw)),
+        (generator.torque_for_power_Nm, lambda: (w_e(), U(-2e4, 3.5e5), gw)),
+        (genset.steady_genset, lambda: (U(0, 3.9e5), e, gw)),
         (generator.rectifier_dc_power_W, lambda: (U(-1e5, 4e5), g)),
         (generator.rectifier_ac_power_W, lambda: (U(-1e5, 4e5), g)),
         (engine.max_torque_Nm, lambda: (w_e(), e)),
@@ -94,7 +104,7 @@ def test_every_equation_is_covered(hybrid744):
     assert len(cases_for(hybrid744)) == N_CASES
 
 
-N_CASES = 50
+N_CASES = 56
 
 
 @pytest.mark.parametrize("index", range(N_CASES))

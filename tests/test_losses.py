@@ -7,7 +7,7 @@ import math
 import pytest
 
 from sim.cases.engines import load_engine, read_bsfc_map
-from sim.components import engine
+from sim.components import engine, generator
 from tests.conftest import CASES
 
 RPM = math.pi / 30
@@ -93,3 +93,50 @@ between the map's rows, as the loader does; the behaviour before). Tolerances: 1
     pf = [engine.friction_torque_Nm(w, old) * w for w in (w_lo, w_hi)]   # friction power at the two rows,
     ratio = pf[1] / (pf[0] + (pf[1] - pf[0]) * (w_idle - w_lo) / (w_hi - w_lo))   # interpolated to idle
     assert engine.fuel_rate_kgps(w_hi, 0.0, 1.0, old) * lph == pytest.approx(4.5 * ratio, rel=1e-9)
+
+
+def test_the_744_alternators_noload_loss_follows_its_excitation(loco744, tmp_path):
+    """The 744's alternator (estimated plate: 555 V, 1060 A, cos phi 0.9, 95.5 %, 1800 rpm): rated output
+    sqrt(3) x 555 x 1060 x 0.9 = 917.08 kW, loss 917.08 / 0.955 - 917.08 = 43.21 kW, no-load half
+    P0n = 21.61 kW, split 0.2 friction and windage, 0.4 iron, 0.4 field and exciter. At idle (600 rpm,
+    w = 1/3) the regulator holds the rated flux (the bus would need 3 x it), so with no load:
+    friction 0.2 P0n / 3 = 1440 W, iron 0.4 P0n (1/3)^1.5 = 1663 W, field 0.4 P0n / (1 + 2 x 2 x 0.4359 + 4)
+    = 1282 W: 4385 W, where eq. 29 gave P0n / 3 = 7202 W (``noload_loss = "speed_proportional"``, the
+    behaviour before). At the rated point the loss is still eq. 28's 43.21 kW (efficiency 0.955). Tolerances:
+    1e-9 relative where the model computes the hand formula; 1e-3 on the quoted figures (their digits)."""
+    g = loco744.generator
+    p_el = math.sqrt(3) * 555 * 1060 * 0.9
+    p0n = 0.5 * (p_el / 0.955 - p_el)
+    w_idle = 600 * RPM
+    s = math.sqrt(1 - 0.81)
+    by_hand = 0.2 * p0n / 3 + 0.4 * p0n * (1 / 3) ** 1.5 + 0.4 * p0n / (1 + 2 * 2.0 * s + 4.0)
+    assert generator.loss_W(w_idle, 0.0, g) == pytest.approx(by_hand, rel=1e-9)
+    assert by_hand == pytest.approx(4385, rel=1e-3)
+    assert generator.loss_W(g.rated_speed_radps, g.rated_torque_Nm, g) == pytest.approx(2 * p0n, rel=1e-12)
+    assert generator.efficiency(g.rated_speed_radps, g.rated_torque_Nm, g) == pytest.approx(0.955, rel=1e-12)
+    # the field current rises with load: at half the rated torque at rated speed the field loss is
+    # 0.4 P0n (1 + 2 x 2 s 0.5 + 4 x 0.25) / 6.744 and the rest as eq. 29 (friction, iron at w = 1, Joule / 4)
+    half = 0.2 * p0n + 0.4 * p0n + 0.4 * p0n * (1 + 2 * 2.0 * s * 0.5 + 1.0) / (1 + 4.0 * s + 4.0) + p0n / 4
+    assert generator.loss_W(g.rated_speed_radps, 0.5 * g.rated_torque_Nm, g) == pytest.approx(half, rel=1e-9)
+    text = (CASES / "vehicles" / "loco744.toml").read_text().replace('file = "../engines/',
+                                                                     f'file = "{CASES / "engines"}/')
+    old_text = text.replace('noload_loss = "iron_and_excitation"', 'noload_loss = "speed_proportional"')
+    assert old_text != text
+    (tmp_path / "old744.toml").write_text(old_text)
+    from sim.cases.vehicles import load_vehicle
+    g_old = load_vehicle(tmp_path / "old744.toml").generator
+    assert generator.loss_W(w_idle, 0.0, g_old) == pytest.approx(p0n / 3, rel=1e-9)
+    assert p0n / 3 == pytest.approx(7202, rel=1e-3)
+
+
+@pytest.mark.parametrize("p_el", [-5e4, 0.0, 1.6e4, 4e5, 1.2e6])
+@pytest.mark.parametrize("rpm", [600, 1200, 1800])
+def test_the_wound_field_inverse_map(loco744, p_el, rpm):
+    """M = f(omega, P_el) inverts eq. 31 with the wound-field loss A + B |M| + C M^2 in both quadrants (closed
+    form: 1e-9 relative); 1.2 MW at 600 rpm is beyond the largest output there (about 0.94 MW), which it returns."""
+    g = loco744.generator
+    m = generator.torque_for_power_Nm(rpm * RPM, p_el, g)
+    a, b, c = generator.loss_coefficients(rpm * RPM, g)
+    lin = rpm * RPM - b
+    most = lin * lin / (4 * c) - a                                    # the vertex of M omega - loss, M > 0
+    assert generator.electric_power_W(rpm * RPM, m, g) == pytest.approx(min(p_el, most), rel=1e-9, abs=1e-6)

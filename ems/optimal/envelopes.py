@@ -67,32 +67,79 @@ def max_torque_from_Nm(eng, omega, delta):
     return above[k]
 
 
+def generator_floors(gen, w_lo, w_hi):
+    """``(A, B, C)`` with ``A + B |M| + C M^2`` at most the generator's loss at every speed in
+    ``[w_lo, w_hi]`` (arrays) and every torque (``sim.components.generator.loss_coefficients``, term by term):
+    the friction and windage and the iron loss's speed factor rise with speed (taken at ``w_lo``); the flux
+    falls with speed and is at most 1 (taken at ``w_hi`` in ``A``; ``1 / phi^2 >= 1`` in ``C``); ``B`` does
+    not depend on speed. Equal to the equation's coefficients where ``w_lo == w_hi`` and the flux is the
+    rated one (checked, so that a change of the equation cannot pass unseen)."""
+    coeff = on(gen_eq.loss_coefficients, xp_numpy)
+    phi_hi = on(gen_eq.flux_pu, xp_numpy)(w_hi, gen)
+    field_n = 1.0 + 2.0 * gen.reactance_pu * gen.rated_sin_phi + gen.reactance_pu ** 2
+    ex = gen.excitation_loss_W / field_n
+    m_n = gen.rated_torque_Nm
+    wl = w_lo / gen.rated_speed_radps
+    a = gen.noload_loss_W * wl + gen.iron_loss_W * phi_hi ** 2 * wl ** gen.iron_speed_exponent + ex * phi_hi ** 2
+    b = ex * 2.0 * gen.reactance_pu * gen.rated_sin_phi / m_n
+    c = (gen.joule_loss_W + ex * gen.reactance_pu ** 2) / m_n ** 2
+    probe = np.asarray(w_lo, dtype=float)
+    rated = on(gen_eq.flux_pu, xp_numpy)(probe, gen) >= 1.0
+    a_eq, b_eq, c_eq = coeff(probe, gen)
+    a_fl = gen.noload_loss_W * wl + gen.iron_loss_W * wl ** gen.iron_speed_exponent + ex
+    if not (np.allclose(a_fl[rated], np.broadcast_to(a_eq, probe.shape)[rated], rtol=1e-12)
+            and np.allclose(b, b_eq, rtol=1e-12) and np.allclose(c, np.broadcast_to(c_eq, probe.shape)[rated], rtol=1e-12)):
+        raise ValueError("generator_floors no longer mirrors sim.components.generator.loss_coefficients")
+    return a, b, c
+
+
+def _below_idle_is_no_better(gen, w_idle):
+    """Below idle speed (the map clamped at its lowest speed) the generator's torque for an output is at least
+    its torque at idle: with the rated flux there, ``T' = (A' - T) / (omega - B - 2 C T)`` with the
+    denominator positive on the root taken, and ``T >= A / omega >= A'`` when ``E_0 >= (k - 1) P_fe w^k``
+    (``E_0`` the no-load field loss, ``w = omega / omega_n``; the terms of ``A / omega - A'``), which holds
+    below idle if it holds at idle."""
+    field_n = 1.0 + 2.0 * gen.reactance_pu * gen.rated_sin_phi + gen.reactance_pu ** 2
+    w = w_idle / gen.rated_speed_radps
+    flux_ok = float(on(gen_eq.flux_pu, xp_numpy)(w_idle, gen)) >= 1.0
+    return flux_ok and gen.excitation_loss_W / field_n >= (gen.iron_speed_exponent - 1.0) * gen.iron_loss_W * w ** (
+        gen.iron_speed_exponent) - 1e-12
+
+
 def fuel_dc_curve(eng, gen, dt_s, speeds=SPEEDS, powers=POWERS):
     """``(P_dc [W] grid, lower estimate of F [kg/s] at each)``, valid between the grid points as a staircase.
 
-    Proof. (1) Between two grid speeds ``omega_i < omega_{i+1}`` the torque ``T(omega, P)`` falls with speed
-    (differentiating ``a T^2 - omega T + P_ac + c omega = 0``: ``T' = -(T - c) / (omega - 2 a T) < 0``,
-    since ``T >= c`` for ``P_ac >= 0`` and the root taken has ``omega > 2 a T``), so it is at least
-    ``T_{i+1} = T(omega_{i+1}, P)``; the fuel rises with torque (every cell of the map has a positive
-    torque slope; checked) so the fuel on the segment is at least ``fuel(omega, T_{i+1})``, which is linear
-    in ``omega`` within a cell of the bilinear map: its least value on the segment is at one of its ends,
-    because the map's own speeds are grid speeds. (2) A segment can hold a step only if ``T_{i+1}`` is
+    Proof. (1) Between two grid speeds ``omega_i < omega_{i+1}`` the generator's loss is at least
+    ``A + B |T| + C T^2`` with the segment's floors (``generator_floors``), so its torque for the output
+    ``P_ac >= 0`` (``T omega = P_ac + loss``, ``T > 0``) satisfies ``C T^2 - (omega_{i+1} - B) T + P_ac + A
+    <= 0`` (``omega <= omega_{i+1}``): it is at least ``T_lo``, the smaller root of that quadratic, and no
+    torque delivers ``P_ac`` on the segment if the quadratic has no root. (For eq. 29, the PMSG, ``T_lo`` is
+    the torque at ``omega_{i+1}`` with the no-load loss taken at ``omega_i``; the torque of eq. 29 falls with
+    speed, but that of a wound-field alternator, whose iron loss rises faster than speed, may rise at low
+    output, so the proof no longer rests on it.) The fuel rises with torque (every cell of the map has a
+    positive torque slope; checked) so the fuel on the segment is at least ``fuel(omega, T_lo)``, which is
+    linear in ``omega`` within a cell of the bilinear map: its least value on the segment is at one of its
+    ends, because the map's own speeds are grid speeds. (2) A segment can hold a step only if ``T_lo`` is
     within the full-load torque reachable at its lower end (``max_torque_from_Nm``, an upper estimate of
     eq. 2 over every start speed the step may have had, the rated-power cap included), so the others are
-    left out. (3) F rises with P (T rises with P at every speed, and fewer segments are
-    feasible), so on ``[P_k, P_{k+1}]`` it is at least its value at ``P_k``: the grid values, each taken
-    as the least of itself and its left neighbour, are the corners of a staircase below F, and the convex
-    envelope of the corners is below the staircase. A speed below idle is no better: the map is clamped
-    at its lowest speed and the torque there is higher."""
+    left out. (3) F rises with P (``T_lo`` rises with P, and fewer segments are feasible), so on
+    ``[P_k, P_{k+1}]`` it is at least its value at ``P_k``: the grid values, each taken as the least of
+    itself and its left neighbour, are the corners of a staircase below F, and the convex envelope of the
+    corners is below the staircase. A speed below idle is no better: the map is clamped at its lowest speed
+    and the torque there is at least the torque at idle (``_below_idle_is_no_better``; checked)."""
     w_map = eng.fuel_speed_radps
     if np.any(np.diff(eng.fuel_rate_kgps, axis=1) <= 0.0):
         raise ValueError("the engine's fuel map does not rise with torque everywhere: the bound's "
                          "estimate of the generator set needs it to")
+    if not _below_idle_is_no_better(gen, eng.idle_speed_radps):
+        raise ValueError("the generator's torque below idle speed may be below its torque at idle: the bound's "
+                         "estimate of the generator set needs it not to be")
     omega = np.union1d(np.linspace(eng.idle_speed_radps, eng.max_speed_radps, speeds),
                        w_map[(w_map > eng.idle_speed_radps) & (w_map < eng.max_speed_radps)])
     delta = float(np.max(eng.maxtrq_Nm)) * dt_s / (2.0 * eng.inertia_kgm2)
     m_reach = max_torque_from_Nm(eng, omega[:-1], delta)
-    torque = on(gen_eq.torque_for_power_Nm, xp_numpy)
+    a_lo, b_lo, c_lo = generator_floors(gen, omega[:-1], omega[1:])
+    lin = omega[1:] - b_lo
     fuel = on(eng_eq.fuel_rate_kgps, xp_numpy)
     p_top = float(np.max(on(gen_eq.rectifier_dc_power_W, xp_numpy)(
         on(gen_eq.electric_power_W, xp_numpy)(omega, on(eng_eq.max_torque_Nm, xp_numpy)(omega, eng), gen), gen)))
@@ -100,10 +147,11 @@ def fuel_dc_curve(eng, gen, dt_s, speeds=SPEEDS, powers=POWERS):
     low = np.full(powers, np.inf)
     for k in range(0, powers, 250):
         pk = p[k:k + 250, None]
-        p_ac = on(gen_eq.rectifier_ac_power_W, xp_numpy)(pk, gen)
-        t_hi_speed = torque(omega[None, 1:], p_ac, gen)                 # T_{i+1}: the segment's least torque
-        seg = np.minimum(fuel(omega[None, :-1], t_hi_speed, 1.0, eng), fuel(omega[None, 1:], t_hi_speed, 1.0, eng))
-        seg = np.where(t_hi_speed <= m_reach[None, :], seg, np.inf)
+        q = on(gen_eq.rectifier_ac_power_W, xp_numpy)(pk, gen) + a_lo[None, :]
+        disc = lin[None, :] ** 2 - 4.0 * c_lo * q
+        t_lo = 2.0 * q / (lin[None, :] + np.sqrt(np.maximum(disc, 0.0)))      # the segment's least torque
+        seg = np.minimum(fuel(omega[None, :-1], t_lo, 1.0, eng), fuel(omega[None, 1:], t_lo, 1.0, eng))
+        seg = np.where((disc >= 0.0) & (t_lo <= m_reach[None, :]), seg, np.inf)
         low[k:k + 250] = seg.min(axis=1)
     ok = np.isfinite(low)
     p, low = p[ok], low[ok]

@@ -42,12 +42,20 @@ class EngineParams(NamedTuple):
 
 
 class GeneratorParams(NamedTuple):
-    """Traction generator (eqs. 26-32) and its rectifier."""
-    noload_loss_W: float   # P0n, eq. 26
+    """Traction generator (eqs. 26-32) and its rectifier. The no-load loss at rated speed and load is
+    ``noload_loss_W + iron_loss_W + excitation_loss_W`` (eq. 26's P0n); a PMSG has all of it in the first
+    term, proportional to speed (eq. 29), a wound-field alternator splits it (``sim.components.generator``)."""
+    noload_loss_W: float   # the part of P0n (eq. 26) proportional to speed: all of it, or friction and windage
     joule_loss_W: float    # Pjn, eq. 27
     rated_torque_Nm: float  # M_n
     rated_speed_radps: float
     rectifier_efficiency: float
+    iron_loss_W: float = 0.0           # wound field: iron loss at rated flux and speed (flux^2 speed^exponent)
+    iron_speed_exponent: float = 1.5   # of the iron loss at a given flux (hysteresis ~ f, eddy currents ~ f^2)
+    excitation_loss_W: float = 0.0     # wound field: field and exciter loss at the rated point (field current^2)
+    reactance_pu: float = 0.0          # synchronous reactance per unit: the field current's rise with load
+    rated_sin_phi: float = 0.0         # sin of the rated power-factor angle
+    bus_flux_pu: float = 1.0           # flux the bus voltage needs at rated speed, per rated flux
 
 
 class MotorParams(NamedTuple):

@@ -13,6 +13,7 @@ a vehicle's engine file is named relative to the vehicle file, and a missing one
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ from sim.cases.schema import (
     FRACTION,
     NAME,
     PATH,
+    Choice,
     Int,
     Num,
     Numbers,
@@ -113,6 +115,16 @@ VEHICLE = Table("", [
         Num("joule_share", "", EFFICIENCY, default=0.5),
         Num("inertia_kgm2", "kg m2", "[0, 1000]"),
         Num("rectifier_efficiency", "", MACHINE_EFF),
+        # the no-load loss (sim.components.generator): "speed_proportional" eq. 29 (a PMSG; the behaviour
+        # before issue 18 for every generator), "iron_and_excitation" a wound-field alternator whose iron and
+        # field losses follow the flux and field current its regulator sets (the shares below)
+        Choice("noload_loss", ("speed_proportional", "iron_and_excitation"), default="speed_proportional"),
+        Num("iron_share", "", FRACTION, default=0.0, why="of the no-load loss (eq. 26) at the rated point"),
+        Num("excitation_share", "", FRACTION, default=0.0, why="of the no-load loss (eq. 26) at the rated point"),
+        Num("iron_loss_speed_exponent", "", "[1, 2]", default=1.5,
+            why="hysteresis loss goes with the frequency, eddy-current loss with its square"),
+        Num("synchronous_reactance_pu", "", "[0, 5]", default=0.0,
+            why="synchronous machines have 0.5-3 per unit"),
     ]),
     Table("traction_motor", [
         Int("count", "[1, 24]"),   # one motor per axle: 12 axles is the largest locomotive, doubled for margin
@@ -195,6 +207,11 @@ def _check_vehicle(path, v):
     """The checks between the fields of a vehicle file (each field's own range is in ``VEHICLE``)."""
     lo = v["locomotive"]
     at_most(path, "locomotive.adhesion_mass_t", lo["adhesion_mass_t"], "locomotive.mass_t", lo["mass_t"])
+    g = v["generator"]
+    if g["iron_share"] + g["excitation_share"] > 1.0:
+        raise CaseError(path, "generator.excitation_share", f"with generator.iron_share {show(g['iron_share'])} must "
+                                                            f"leave a part of the no-load loss of at least 0 (the two "
+                                                            f"add up to at most 1), got {show(g['excitation_share'])}")
     t = v["traction_motor"]
     m_pel = three_phase_power_W(t["rated_voltage_V"], t["rated_current_A"], t["power_factor"])  # eq. 20
     if m_pel <= t["rated_power_kW"] * 1e3:
@@ -240,7 +257,7 @@ def load_vehicle(path) -> Vehicle:
     v = VEHICLE.read(path, "", read_toml(path))
     _check_vehicle(path, v)
     eng_file = referenced_file(path, "engine.file", v["engine"]["file"])
-    gen = _generator(v["generator"])
+    gen = _generator(v["generator"], v["dc_bus"]["nominal_V"])
     eng = _engine(eng_file, v["engine"], v["generator"], gen)
     bat = _battery(v["battery"])
     return Vehicle(name=v["name"], loco=_locomotive(v["locomotive"]), engine=eng, generator=gen,
@@ -257,13 +274,25 @@ def _locomotive(lo) -> LocoParams:
         service_decel_mps2=lo["service_deceleration_mps2"], coast_band_mps=lo["coast_band_kmh"] * KMH)
 
 
-def _generator(g) -> GeneratorParams:
+DIODE_BRIDGE = 3.0 * 2.0 ** 0.5 / math.pi   # DC volts per line volt of a six-pulse diode bridge at no load (1.35)
+
+
+def _generator(g, dc_bus_V) -> GeneratorParams:
+    """The generator of the ``generator`` table: eqs. 26-28, and with ``noload_loss = "iron_and_excitation"``
+    eq. 26's no-load loss split into friction and windage, iron and excitation (``sim.components.generator``),
+    the flux the bus needs from the bus voltage through a six-pulse diode bridge."""
     g_w = g["rated_speed_rpm"] * RPM
     p_el_n = three_phase_power_W(g["rated_voltage_V"], g["rated_current_A"], g["power_factor"])  # eq. 28
     p_mech_n = p_el_n / g["rated_efficiency"]
     g_j, g_0 = machine_losses(p_el_n, p_mech_n, g["joule_share"])                               # eqs. 26-27
-    return GeneratorParams(noload_loss_W=g_0, joule_loss_W=g_j, rated_torque_Nm=p_mech_n / g_w, rated_speed_radps=g_w,
-                           rectifier_efficiency=g["rectifier_efficiency"])
+    wound = g["noload_loss"] == "iron_and_excitation"
+    k_fe, k_ex = (g["iron_share"], g["excitation_share"]) if wound else (0.0, 0.0)
+    return GeneratorParams(noload_loss_W=(1.0 - k_fe - k_ex) * g_0, joule_loss_W=g_j, rated_torque_Nm=p_mech_n / g_w,
+                           rated_speed_radps=g_w, rectifier_efficiency=g["rectifier_efficiency"],
+                           iron_loss_W=k_fe * g_0, iron_speed_exponent=g["iron_loss_speed_exponent"],
+                           excitation_loss_W=k_ex * g_0, reactance_pu=g["synchronous_reactance_pu"] if wound else 0.0,
+                           rated_sin_phi=math.sqrt(1.0 - g["power_factor"] ** 2),
+                           bus_flux_pu=dc_bus_V / (DIODE_BRIDGE * g["rated_voltage_V"]))
 
 
 def _engine(eng_file, e, g, gen):

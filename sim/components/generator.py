@@ -1,14 +1,36 @@
-"""Traction generator (PMSG GSV 280 in the hybrid; the 744's synchronous alternator uses the same
-form with its own rating) and rectifier (eqs. 26-32).
+"""Traction generator (PMSG GSV 280 in the hybrid; the 744's wound-field synchronous alternator with exciter
+uses the same form with its own rating and a no-load loss that follows its excitation) and rectifier
+(eqs. 26-32).
 
 * nominal loss, eq. 28: ``dP_n = M_n omega_n - sqrt(3) U1n I1n cos(phi_n)``, from the rated efficiency
   (the three-phase power is ``sim.components.motor.three_phase_power_W``, one form for both machines);
 * split 0.5 no-load / 0.5 Joule, eqs. 26-27 (computed in ``sim.cases.vehicles``);
-* loss at any point, eq. 29: ``dP = P0n (omega / omega_n) + Pjn (M / M_n)^2``;
+* loss at any point, eq. 29: ``dP = P0n (omega / omega_n) + Pjn (M / M_n)^2`` for the PMSG (its magnets
+  give a fixed flux; ``noload_loss = "speed_proportional"`` in the vehicle file);
+* the wound-field alternator (``noload_loss = "iron_and_excitation"``): P0n is split at the rated point into
+  friction and windage ``P_fw`` (proportional to speed, as eq. 29), iron ``P_fe`` and field plus exciter
+  ``P_ex``. Its voltage regulator excites it for the EMF the bus needs: at the flux
+  ``phi = min(1, phi_bus omega_n / omega)`` per rated flux, ``phi_bus`` the flux the bus voltage needs at
+  rated speed, so at most the rated flux (a volts-per-hertz limit: holding the rated voltage at a third of
+  the rated speed would need three times the rated flux, far into saturation). Iron loss goes with
+  ``phi^2 (omega / omega_n)^k``, ``k`` about 1.5 (hysteresis ~ f, eddy currents ~ f^2). The field current
+  is the phasor sum of the part that makes the terminal voltage and the part that balances the armature
+  reaction (cylindrical-rotor diagram, ``E_f = U + j X I``, resistance neglected): per unit of its rated-point
+  value, ``i_f^2 = (phi^2 + 2 x s phi i + x^2 i^2) / (1 + 2 x s + x^2)`` with the current ``i = |r| / phi``
+  (output ~ torque times speed, voltage ~ flux times speed), ``r = M / M_n``, ``x`` the synchronous
+  reactance per unit and ``s = sin(phi_n)``. So at idle with no load the field carries only its
+  no-load current, ``1 / (1 + 2 x s + x^2)`` of the rated loss, and the iron loss is
+  ``(omega / omega_n)^k`` of its rated value, where eq. 29 kept a third of all of P0n:
+
+  ``dP = P_fw w + P_fe phi^2 w^k + P_ex (phi^2 + 2 x s |r| + x^2 r^2 / phi^2) / (1 + 2 x s + x^2) + Pjn r^2``
+
+  with ``w = omega / omega_n``; at the rated point it is eq. 28's loss, as before. A PMSG has
+  ``P_fe = P_ex = 0`` and this is eq. 29;
 * electric output, eqs. 30-31: ``P_el = M omega - dP`` in both quadrants (M < 0: motoring);
 * efficiency, eq. 32;
-* the inverted map M = f(omega, P_el): eq. 31 is quadratic in M, so the inverse is exact and
-  closed-form here (the paper inverts a tabulated map numerically).
+* the inverted map M = f(omega, P_el): the loss is ``A + B |M| + C M^2`` at a speed, so eq. 31 is quadratic
+  in M on either side of M = 0 and the inverse is exact and closed-form here (the paper inverts a tabulated
+  map numerically).
 
 The rectifier between the generator and the DC bus has a constant efficiency.
 """
@@ -17,10 +39,32 @@ from sim.backend import equation
 
 
 @equation
+def flux_pu(omega_radps, p):
+    """The wound-field alternator's flux per rated flux: what the bus voltage needs at this speed, at most the
+    rated flux (volts-per-hertz limit of the regulator)."""
+    return xp.fmin(1.0, p.bus_flux_pu * p.rated_speed_radps / xp.fmax(omega_radps, 1e-3))
+
+
+@equation
+def loss_coefficients(omega_radps, p):
+    """``(A [W], B [W per N m], C [W per N m^2])`` of the loss ``A + B |M| + C M^2`` at this speed (the
+    module docstring's form, eq. 29 for a PMSG)."""
+    w = omega_radps / p.rated_speed_radps
+    phi = flux_pu(omega_radps, p)
+    field_n = 1.0 + 2.0 * p.reactance_pu * p.rated_sin_phi + p.reactance_pu * p.reactance_pu
+    ex = p.excitation_loss_W / field_n
+    m_n = p.rated_torque_Nm
+    a = p.noload_loss_W * w + p.iron_loss_W * phi * phi * xp.power(w, p.iron_speed_exponent) + ex * phi * phi
+    b = ex * 2.0 * p.reactance_pu * p.rated_sin_phi / m_n
+    c = (p.joule_loss_W + ex * p.reactance_pu * p.reactance_pu / (phi * phi)) / (m_n * m_n)
+    return a, b, c
+
+
+@equation
 def loss_W(omega_radps, torque_Nm, p):
-    """Eq. 29: total generator loss [W]."""
-    r = torque_Nm / p.rated_torque_Nm
-    return p.noload_loss_W * omega_radps / p.rated_speed_radps + p.joule_loss_W * r * r
+    """Eq. 29 (PMSG) or its wound-field form (module docstring): total generator loss [W]."""
+    a, b, c = loss_coefficients(omega_radps, p)
+    return a + b * xp.fabs(torque_Nm) + c * torque_Nm * torque_Nm
 
 
 @equation
@@ -39,14 +83,16 @@ def efficiency(omega_radps, torque_Nm, p):
 
 @equation
 def torque_for_power_Nm(omega_radps, p_el_W, p):
-    """The inverted map M = f(omega, P_el) [N m]: root of a M^2 - omega M + (P_el + P0) = 0 near
-    (P_el + P0) / omega. An output above the largest the machine gives at this speed returns the
-    torque of that largest output."""
-    a = p.joule_loss_W / (p.rated_torque_Nm * p.rated_torque_Nm)
-    q = p_el_W + p.noload_loss_W * omega_radps / p.rated_speed_radps
-    disc = omega_radps * omega_radps - 4.0 * a * q
+    """The inverted map M = f(omega, P_el) [N m]: the root near (P_el + A) / omega of
+    ``C M^2 - (omega -+ B) M + (P_el + A) = 0`` (``-`` generating, ``+`` motoring: ``q = P_el + A`` has the
+    sign of M). An output above the largest the machine gives at this speed returns the torque of that
+    largest output."""
+    a, b, c = loss_coefficients(omega_radps, p)
+    q = p_el_W + a
+    lin = omega_radps - xp.if_else(q >= 0.0, b, -b)
+    disc = lin * lin - 4.0 * c * q
     root = xp.sqrt(xp.fmax(disc, 0.0))
-    return xp.if_else(disc > 0.0, 2.0 * q / xp.fmax(omega_radps + root, 1e-300), omega_radps / (2.0 * a))
+    return xp.if_else(disc > 0.0, 2.0 * q / xp.fmax(lin + root, 1e-300), lin / (2.0 * c))
 
 
 @equation
