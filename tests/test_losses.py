@@ -140,3 +140,11 @@ def test_the_wound_field_inverse_map(loco744, p_el, rpm):
     lin = rpm * RPM - b
     most = lin * lin / (4 * c) - a                                    # the vertex of M omega - loss, M > 0
     assert generator.electric_power_W(rpm * RPM, m, g) == pytest.approx(min(p_el, most), rel=1e-9, abs=1e-6)
+
+
+def test_a_stopping_engines_rounding_speed_gives_a_finite_loss(loco744, hybrid744):
+    """An engine stopping by friction may end a step at -1e-17 rad/s; the iron loss's speed^1.5 must not turn
+    that into NaN (0 x NaN would then reach the bus: the MPC on duty 5 failed so before the fix)."""
+    for g in (loco744.generator, hybrid744.generator):
+        assert math.isfinite(generator.loss_W(-1e-17, 0.0, g))
+        assert math.isfinite(generator.electric_power_W(-1e-17, 0.0, g))

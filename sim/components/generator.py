@@ -49,12 +49,12 @@ def flux_pu(omega_radps, p):
 def loss_coefficients(omega_radps, p):
     """``(A [W], B [W per N m], C [W per N m^2])`` of the loss ``A + B |M| + C M^2`` at this speed (the
     module docstring's form, eq. 29 for a PMSG)."""
-    w = omega_radps / p.rated_speed_radps
+    w = omega_radps / p.rated_speed_radps   # a stopping engine's speed may round to -1e-17: the power is of w >= 0
     phi = flux_pu(omega_radps, p)
     field_n = 1.0 + 2.0 * p.reactance_pu * p.rated_sin_phi + p.reactance_pu * p.reactance_pu
     ex = p.excitation_loss_W / field_n
     m_n = p.rated_torque_Nm
-    a = p.noload_loss_W * w + p.iron_loss_W * phi * phi * xp.power(w, p.iron_speed_exponent) + ex * phi * phi
+    a = p.noload_loss_W * w + p.iron_loss_W * phi * phi * xp.power(xp.fmax(w, 0.0), p.iron_speed_exponent) + ex * phi * phi
     b = ex * 2.0 * p.reactance_pu * p.rated_sin_phi / m_n
     c = (p.joule_loss_W + ex * p.reactance_pu * p.reactance_pu / (phi * phi)) / (m_n * m_n)
     return a, b, c
