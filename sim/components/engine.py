@@ -13,14 +13,22 @@ Calculation steps of one simulation step (section IV.C):
 Powers of the step are taken at the mean speed ``(omega(k-1) + omega(k)) / 2``, so that
 ``M_dyn * omega_mean * dt`` is exactly the change of the rotor's kinetic energy.
 
+Full-load torque (eq. 2): the map's curve scaled to the engine's rating, capped at the rated power
+(``full_load = "capped_at_rated_power"`` in the engine file): the C15 truck curve the maps are scaled from
+has a power bulge below rated speed (the 3508 scaled from it reached 1004 kW at about 1600 rpm against its
+970 kW rating, paper Table I), which a rail rating does not give.
+
 Friction torque is an empirical Chen-Flynn correlation (the paper's [7] is not available): friction
 mean effective pressure ``fmep = c0 + c1 p_max + c2 c_m + c3 c_m^2`` with the mean piston speed
 ``c_m = stroke * omega / pi`` and the peak pressure proportional to the boost factor; torque
 ``M_f = fmep V_d / (4 pi)`` for a four-stroke engine.
 
 Fuel: the BSFC map times power gives a fuel-rate map [kg/s] over speed and torque >= 0 whose zero
-torque column is the idle (no-load) consumption; between zero torque and the friction floor the fuel
-falls linearly to zero (Willans line; motoring with fuel cut below that).
+torque column is the no-load consumption (``sim.cases.engines.build_fuel_map``: the intercept of the
+Willans line fitted at each speed to the map's low-load columns, scaled to the engine file's idle fuel at
+idle speed); the table is bilinear, so between zero torque and the first column the fuel is linear in brake
+power at each speed. Between zero torque and the friction floor the fuel falls linearly to zero (motoring
+with fuel cut below that).
 """
 import math
 
@@ -30,8 +38,11 @@ from sim.backend import equation
 
 @equation
 def max_torque_Nm(omega_radps, p):
-    """Eq. 2: full-load torque curve [N m]."""
-    return xp.interp1(omega_radps, p.maxtrq_speed_radps, p.maxtrq_Nm)
+    """Eq. 2: full-load torque curve [N m]: the map's curve, capped at the rated power,
+    ``min(M_map(omega), P_cap / omega)`` (``P_cap`` infinite: the map's curve alone; the speed under the
+    division is floored at 1 rad/s, where the cap is far above any map)."""
+    return xp.fmin(xp.interp1(omega_radps, p.maxtrq_speed_radps, p.maxtrq_Nm),
+                   p.full_load_power_cap_W / xp.fmax(omega_radps, 1.0))
 
 
 @equation

@@ -264,7 +264,7 @@ CASES_ = [
     ("idle_fuel_absurd", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 1e9 ", "idle_fuel_lph",
      "got 1000000000.0"),
     ("idle_fuel_above_the_map", "engine", "idle_fuel_lph = 2.0 ", "idle_fuel_lph = 20.0 ", "idle_fuel_lph",
-     "must be below 90 % of the fuel map's fuel at idle speed"),
+     "must stay below the map's first torque column"),
     ("bore_in_m", "engine", "bore_mm = 137 ", "bore_mm = 0.137 ", "bore_mm", "got 0.137"),
     ("cylinders_absurd", "engine", "cylinders = 6 ", "cylinders = 1000 ", "cylinders", "got 1000"),
     ("rated_speed_overflows", "engine", "rated_speed_rpm = 2100 ", "rated_speed_rpm = 1e300 ", "rated_speed_rpm",
