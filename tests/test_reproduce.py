@@ -1,6 +1,7 @@
 """The paper's study (``ems reproduce``): 24 runs in parallel, every one complete and balanced."""
 import json
 
+import numpy as np
 import pytest
 
 from ems.cli import main
@@ -98,7 +99,8 @@ def test_sensitivity_rows_are_the_study_run_again_with_one_choice_replaced(study
     power burns more (a kWh there costs more fuel than at the best point), so undoing it raises the saving."""
     _, table, _ = study
     rows = {r["choice"]: r for r in table["sensitivity"]}
-    assert set(rows) >= {"cooldown_alike", "cooldown_sourced", "charge_max_power"}
+    assert set(rows) >= {"cooldown_alike", "cooldown_sourced", "charge_max_power", "curve_resistance",
+                         "starting_resistance", "full_load_cap", "willans_low_load", "alternator_excitation"}
     for r in rows.values():
         assert r["completed"]
         for v in ("diesel-preferred", "battery-preferred"):
@@ -107,3 +109,18 @@ def test_sensitivity_rows_are_the_study_run_again_with_one_choice_replaced(study
     # the paper's literal ending (hybrids stop when charged) gives the hybrids the 744's cool-down for free
     assert rows["cooldown_alike"]["change_pp"]["diesel-preferred"] > 0.0
     assert rows["cooldown_alike"]["change_pp"]["battery-preferred"] > 0.0
+    # the alternator's idle loss is the diesel's: undoing its excitation model burns more in the 744 only
+    assert rows["alternator_excitation"]["change_pp"]["diesel-preferred"] > 0.0
+
+
+def test_a_variant_file_is_the_case_with_the_edit(tmp_path, hybrid744):
+    """``variant_files`` copies a vehicle and its engine with one value set; loaded, the copy equals the
+    original but for that value (the engine's full-load cap, here)."""
+    import math
+
+    from ems.studies.choices import variant_files
+    copy = variant_files(CASES / "vehicles" / "hybrid744.toml", tmp_path, {"engine": {"full_load": "map"}}, "t")
+    v = load_vehicle(copy)
+    assert math.isinf(v.engine.full_load_power_cap_W) and hybrid744.engine.full_load_power_cap_W > 0
+    for a, b in ((v.battery, hybrid744.battery), (v.loco, hybrid744.loco)):
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))

@@ -7,13 +7,18 @@ alone replaced (by the paper's literal wording where the paper allows two readin
 before), and reports how both mean savings move: the residual between our savings and the paper's is
 explained by computed rows, not by sentences.
 
-A choice changes the strategies' options (``options``: per variant, the options to use instead) or the
-cases (``cases``: the name of a function in ``CASE_EDITS`` that the worker applies to the loaded vehicle and
-duty before the run, since the jobs name case files; none so far).
+A choice changes the strategies' options (``options``: per variant, the options to use instead), the case
+files (``files``: values set in copies of the vehicle and engine files, ``variant_files``, since the jobs
+name case files and a choice such as the fuel map's low-load model is made when the engine loads), or the
+loaded duty (``cases``: a function of ``CASE_EDITS`` the worker applies before the run).
 """
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
+
+import tomli_w
 
 from ems.rules.cooldown import COOLDOWN_S, COOLDOWN_SOURCED_S
 
@@ -29,6 +34,7 @@ class Choice:
     options: dict = field(default_factory=dict)   # variant -> options replacing the study's for that variant
     cases: str = ""         # a CASE_EDITS name, applied to vehicle and duty in the worker
     variants: tuple = ALL   # the variants the row must run again (the others keep the study's runs)
+    files: dict = field(default_factory=dict)     # {"vehicle": {dotted key: value}, "engine": {...}}
 
 
 def study_options(p_max_W: float) -> dict:
@@ -64,9 +70,65 @@ def choices(p_max_W: float) -> list[Choice]:
     ]
 
 
-CASE_EDITS: dict = {}   # name -> fn(vehicle, duty) -> (vehicle, duty): a physics choice replaced in a row
+def _straight(vehicle, duty):
+    from sim.cases.perturbations import straightened
+    return vehicle, straightened(duty)
+
+
+CASE_EDITS = {"straight": _straight}   # name -> fn(vehicle, duty) -> (vehicle, duty)
+
+
+def physics_choices() -> list[Choice]:
+    """The physical models of the losses that set the savings, each replaced by the model used before
+    (issue 18; the models and their sources are in the component modules and the case files)."""
+    return [
+        Choice("curve_resistance", "curve resistance (Roeckl) on the duties' curve profiles (cases/duties/README.md)",
+               "straight track", cases="straight"),
+        Choice("starting_resistance", "starting resistance of locomotive and wagons, 1 N/kN fading out by 1 km/h",
+               "no starting resistance",
+               files={"vehicle": {"locomotive.starting_resistance_N_per_kN": 0.0,
+                                  "wagons.starting_resistance_N_per_kN": 0.0}}),
+        Choice("full_load_cap", "the engines' full load capped at their rated power",
+               "the map's full-load curve (the 3508 up to 1002 kW against its 970 kW)",
+               files={"engine": {"full_load": "map"}}),
+        Choice("willans_low_load", "fuel below half load from a Willans line fitted to the map",
+               "the idle fuel scaled by friction below the map's first column (the model before)",
+               files={"engine": {"fuel_map.low_load": "friction_scaled"}}),
+        Choice("alternator_excitation", "the 744 alternator's no-load loss follows its excitation (4.4 kW at idle)",
+               "its no-load loss proportional to speed (eq. 29: 7.2 kW at idle)",
+               files={"vehicle": {"generator.noload_loss": "speed_proportional"}}, variants=("conventional",)),
+    ]
 
 
 def edit_cases(name: str, vehicle, duty):
     """The vehicle and duty with the case edit ``name`` applied ('' leaves them)."""
     return (vehicle, duty) if not name else CASE_EDITS[name](vehicle, duty)
+
+
+def _set(data: dict, dotted: str, value):
+    *tables, key = dotted.split(".")
+    for t in tables:
+        data = data.setdefault(t, {})
+    data[key] = value
+
+
+def variant_files(vehicle_file, folder, edits: dict, tag: str) -> Path:
+    """A copy of ``vehicle_file`` and of the engine file it names in ``folder``, with ``edits`` set
+    (``{"vehicle": {dotted key: value}, "engine": {...}}``) and every file they name made absolute; the
+    copy's path. The copies are read by the project's loaders as the originals are."""
+    vehicle_file = Path(vehicle_file).resolve()
+    vehicle = tomllib.loads(vehicle_file.read_text(encoding="utf-8"))
+    engine_file = (vehicle_file.parent / vehicle["engine"]["file"]).resolve()
+    engine = tomllib.loads(engine_file.read_text(encoding="utf-8"))
+    engine["fuel_map"]["file"] = str((engine_file.parent / engine["fuel_map"]["file"]).resolve())
+    for key, value in edits.get("engine", {}).items():
+        _set(engine, key, value)
+    folder = Path(folder)
+    new_engine = folder / f"{tag}_{engine_file.name}"
+    new_engine.write_text(tomli_w.dumps(engine), encoding="utf-8")
+    vehicle["engine"]["file"] = str(new_engine)
+    for key, value in edits.get("vehicle", {}).items():
+        _set(vehicle, key, value)
+    new_vehicle = folder / f"{tag}_{vehicle_file.name}"
+    new_vehicle.write_text(tomli_w.dumps(vehicle), encoding="utf-8")
+    return new_vehicle

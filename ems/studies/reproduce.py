@@ -11,6 +11,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 from ems.studies.parallel import Job, run_jobs
@@ -276,7 +278,12 @@ def reproduce(cases: Path, out: Path | None, *, dt_s: float = 0.1, workers: int 
     """Run the study with the paper's readings (``ems.studies.choices.study_options``) and, with
     ``sensitivity``, once more per modelling choice with that choice replaced (``sensitivity_rows``); write
     the report to ``out`` (if given); return the JSON object."""
-    from ems.studies.choices import choices, study_options
+    from ems.studies.choices import (
+        choices,
+        physics_choices,
+        study_options,
+        variant_files,
+    )
     from sim.cases.duties import load_duty
     from sim.cases.vehicles import load_vehicle
     from sim.components.genset import max_dc_power_W
@@ -291,10 +298,16 @@ def reproduce(cases: Path, out: Path | None, *, dt_s: float = 0.1, workers: int 
     p_max = max_dc_power_W(hybrid.engine, hybrid.generator)
     options = study_options(p_max)
     jobs = jobs_for(cases, dt_s, options)
-    rows = choices(p_max) if sensitivity else []
-    for c in rows:
-        jobs += jobs_for(cases, dt_s, c.options, variants=c.variants, edit=c.cases, keep_series=False)
-    results = run_jobs(jobs, workers=workers, desc="ems reproduce", progress=progress)
+    rows = (choices(p_max) + physics_choices()) if sensitivity else []
+    with tempfile.TemporaryDirectory(prefix="ems-reproduce-") as tmp:
+        for i, c in enumerate(rows):
+            row_jobs = jobs_for(cases, dt_s, c.options or options, variants=c.variants, edit=c.cases,
+                                keep_series=False)
+            if c.files:
+                copies = {j.vehicle: str(variant_files(j.vehicle, tmp, c.files, f"row{i}")) for j in row_jobs}
+                row_jobs = [replace(j, vehicle=copies[j.vehicle]) for j in row_jobs]
+            jobs += row_jobs
+        results = run_jobs(jobs, workers=workers, desc="ems reproduce", progress=progress)
     main, rest = results[:len(probe)], results[len(probe):]
     table = tabulate(main)
     table["options"] = options
@@ -318,8 +331,8 @@ def sensitivity_rows(table: dict, rows, results: list[dict]) -> list[dict]:
     out, k = [], 0
     for c in rows:
         n = len([1 for duty in {d for d, _ in study} for v, _ in VARIANTS if v in c.variants])
-        fuel = dict(study)
-        fuel.update({(r["summary"]["duty"], r["job"].strategy): r["summary"]["fuel_kg"] for r in results[k:k + n]})
+        fuel = dict(study)   # keyed by the duty file's stem: a case edit may rename the duty (``straightened``)
+        fuel.update({(Path(r["job"].duty).stem, r["job"].strategy): r["summary"]["fuel_kg"] for r in results[k:k + n]})
         completed = all(r["summary"]["completed"] for r in results[k:k + n])
         k += n
         duties = sorted({d for d, _ in fuel}, key=lambda d: int(d[4:]))
