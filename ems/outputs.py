@@ -225,7 +225,7 @@ class Result:
     """The files one command writes into ``folder`` as one result (the module docstring)."""
 
     def __init__(self, folder, command: str):
-        self.folder, self.command = make_folder(folder), command
+        self.folder, self.command = Path(os.path.abspath(make_folder(folder))), command
         self.previous = read_manifest(self.folder)
         self.files: list[Path] = []
 
@@ -245,9 +245,8 @@ class Result:
     def finish(self, extra: dict | None = None) -> Path:
         """Remove the previous result's files not written again, write ``complete.json``, drop the mark."""
         rels = {}
-        for p in self.files:
-            p = Path(p)
-            rel = p.relative_to(self.folder).as_posix() if p.is_absolute() else p.as_posix()
+        for p in self.files:   # paths as written: absolute, or relative to the working folder (a relative --out)
+            rel = Path(os.path.abspath(p)).relative_to(self.folder).as_posix()
             rels[rel] = {"bytes": (self.folder / rel).stat().st_size, "sha256": sha256(self.folder / rel)}
         for rel in (self.previous or {}).get("files", {}):
             old = _inside(self.folder, rel)

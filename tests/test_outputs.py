@@ -233,3 +233,17 @@ def test_a_compare_killed_mid_run_leaves_a_complete_or_a_marked_folder(tmp_path)
         assert (out / COMPLETE).read_text() != first
     else:
         assert (out / INCOMPLETE).is_file() and not (out / COMPLETE).exists()
+
+
+def test_a_result_in_a_relative_folder_is_complete(tmp_path, monkeypatch):
+    """``--out`` given relative to the working folder (compare's default ``reports``): the files written as
+    relative paths are listed in ``complete.json`` by their names inside the folder, and it reads back
+    complete."""
+    from ems.outputs import Result, state, write_text
+    monkeypatch.chdir(tmp_path)
+    result = Result("reports", "test").begin()
+    write_text("reports/report.md", "x\n")
+    result.add(Path("reports/report.md"))
+    result.finish()
+    assert state("reports") == "complete"
+    assert "report.md" in (tmp_path / "reports" / "complete.json").read_text()

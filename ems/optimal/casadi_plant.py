@@ -58,6 +58,7 @@ from sim.components import aux as aux_eq
 from sim.components import battery as bat_eq
 from sim.components import genset as genset_eq
 
+CHORD_TOL = 2e-4       # a chord of kept vertices stays within this share of the curve it replaces
 SMOOTH_W = 1e3         # width of the softplus corners of the convex envelope [W]
 ENVELOPE_STEP_W = 20e3  # spacing of the envelope's vertices [W]
 
@@ -89,11 +90,16 @@ def lower_convex_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def _envelope(p_W, fuel):
     """Smooth convex envelope of ``fuel(p_W)``: affine start plus softplus ramps at the hull's vertices."""
     hull = lower_convex_hull(p_W, fuel)
-    # keep a vertex every ENVELOPE_STEP_W (chords of a convex function stay convex, and above it by little)
+    # keep a vertex every ENVELOPE_STEP_W (chords of a convex function stay convex, and above it by little),
+    # and sooner where the chord from the last one kept would leave the curve by more than CHORD_TOL
     keep = [hull[0]]
-    for i in hull[1:-1]:
+    for n, i in enumerate(hull[1:-1], start=1):
         step = ENVELOPE_STEP_W if p_W[i] < p_W[-1] - 20e3 else ENVELOPE_STEP_W / 10  # steep near the top
-        if p_W[i] - p_W[keep[-1]] >= step or keep[-1] == hull[0]:
+        nxt = hull[n + 1]
+        seg = slice(keep[-1], nxt + 1)
+        chord = fuel[keep[-1]] + (fuel[nxt] - fuel[keep[-1]]) * (p_W[seg] - p_W[keep[-1]]) / (p_W[nxt] - p_W[keep[-1]])
+        too_far = np.any(chord > fuel[seg] * (1.0 + CHORD_TOL))   # skipping i would leave the curve
+        if p_W[i] - p_W[keep[-1]] >= step or keep[-1] == hull[0] or too_far:
             keep.append(i)
     keep.append(hull[-1])
     xv, yv = p_W[keep], fuel[keep]
