@@ -80,7 +80,7 @@ CASE_EDITS = {"straight": _straight}   # name -> fn(vehicle, duty) -> (vehicle, 
 
 def physics_choices() -> list[Choice]:
     """The physical models of the losses that set the savings, each replaced by the model used before
-    (issue 18; the models and their sources are in the component modules and the case files)."""
+    (the models and their sources are in the component modules and the case files)."""
     return [
         Choice("curve_resistance", "curve resistance (Roeckl) on the duties' curve profiles (cases/duties/README.md)",
                "straight track", cases="straight"),

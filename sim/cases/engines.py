@@ -78,7 +78,7 @@ ENGINE = Table("", [
     Text("source", default=""),
     Num("rated_power_kW", "kW", "[10, 10000]"),
     # "capped_at_rated_power": eq. 2's torque at most rated power / speed; "map": the scaled map's curve alone
-    # (the behaviour before issue 18, where a scaled curve with a power bulge exceeds the rating)
+    # (the earlier model, where a scaled curve with a power bulge exceeds the rating)
     Choice("full_load", ("capped_at_rated_power", "map"), default="capped_at_rated_power"),
     Num("rated_speed_rpm", "rpm", ENGINE_RPM),
     Num("idle_speed_rpm", "rpm", ENGINE_RPM),
@@ -106,7 +106,7 @@ ENGINE = Table("", [
         Text("source", default=""),
         # the fuel between zero torque and the map's first column (``build_fuel_map``): "willans" the Willans
         # line fitted at each speed to the map's low-load columns; "friction_scaled" the idle fuel scaled by
-        # the friction power (the behaviour before issue 18)
+        # the friction power (the earlier model)
         Choice("low_load", ("willans", "friction_scaled"), default="willans"),
         Num("willans_max_load", "", "(0, 1]", default=0.5,
             why="the share of each speed's full-load torque up to which the map's columns are fitted"),
@@ -286,7 +286,7 @@ def build_fuel_map(rpm, maxtrq, torque, bsfc, *, speed_scale, torque_scale, idle
       slope at low load, the file's idle figure its level. The segment from the intercept to the first
       column is the fitted line within the fit's residual (and the anchoring's shift at zero load).
 
-      ``low_load = "friction_scaled"`` (the behaviour before issue 18): the idle fuel scaled in proportion
+      ``low_load = "friction_scaled"`` (the earlier model): the idle fuel scaled in proportion
       to the friction power ``friction_power_W(omega)`` (Willans' reading of the intercept as the fuel that
       overcomes friction, with the friction model's speed dependence), kept below 90 % of the first column.
     """

@@ -124,8 +124,8 @@ VEHICLE = Table("", [
         Num("joule_share", "", EFFICIENCY, default=0.5),
         Num("inertia_kgm2", "kg m2", "[0, 1000]"),
         Num("rectifier_efficiency", "", MACHINE_EFF),
-        # the no-load loss (sim.components.generator): "speed_proportional" eq. 29 (a PMSG; the behaviour
-        # before issue 18 for every generator), "iron_and_excitation" a wound-field alternator whose iron and
+        # the no-load loss (sim.components.generator): "speed_proportional" eq. 29 (a PMSG; the
+        # earlier model for every generator), "iron_and_excitation" a wound-field alternator whose iron and
         # field losses follow the flux and field current its regulator sets (the shares below)
         Choice("noload_loss", ("speed_proportional", "iron_and_excitation"), default="speed_proportional"),
         Num("iron_share", "", FRACTION, default=0.0, why="of the no-load loss (eq. 26) at the rated point"),
