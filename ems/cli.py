@@ -11,7 +11,11 @@ one line on stderr naming the file, the field and the value, with exit code 2 an
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
+import threading
 
 from ems.commands.arguments import (
     RunError,
@@ -155,9 +159,57 @@ def _sweep_parser(sub):
     w.add_argument("--json", action="store_true", help="print one JSON object (the rows included)")
 
 
+INTERRUPT_GRACE_S = 5.0   # after Ctrl-C, the most the command may take to end by its own exception handling
+
+
+def _hard_interrupt():
+    sys.stderr.write("ems: interrupted\n")
+    sys.stderr.flush()
+    os._exit(130)
+
+
+def _on_sigint(signum, frame):
+    """Ctrl-C: raise KeyboardInterrupt as Python does, and end the process ``INTERRUPT_GRACE_S`` later if that
+    exception is swallowed (one raised inside a C callback, such as llvmlite's object cache while numba
+    compiles, is printed as 'ignored' and the run goes on)."""
+    timer = threading.Timer(INTERRUPT_GRACE_S, _hard_interrupt)
+    timer.daemon = True
+    timer.start()
+    raise KeyboardInterrupt
+
+
+def _unraisable(hook):
+    """``sys.unraisablehook`` that keeps a swallowed KeyboardInterrupt off stderr (one line for Ctrl-C)."""
+    def quiet(unraisable):
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+            hook(unraisable)
+    return quiet
+
+
+@contextlib.contextmanager
+def _interrupts(command_line: bool):
+    """On the command line (not when ``main`` is called from Python): ``_on_sigint`` for SIGINT and the quiet
+    unraisable hook, both restored after."""
+    if not command_line or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous, hook = signal.signal(signal.SIGINT, _on_sigint), sys.unraisablehook
+    sys.unraisablehook = _unraisable(hook)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        sys.unraisablehook = hook
+
+
 def main(argv=None):
     """Run the command of ``argv``; the exit code: 0 done, 1 a run or solver that failed (one line on stderr
     saying why), 2 bad input (one line naming the file, field and value, or the option), 130 Ctrl-C."""
+    with _interrupts(argv is None):
+        return _main(argv)
+
+
+def _main(argv):
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)

@@ -150,3 +150,31 @@ def test_the_ideal_schedule_stops_at_its_cap(hybrid744):
     from sim.simulator import simulate
     with pytest.raises(SizeError, match=r"the ideal schedule stopped at move 0, .* m along the path"):
         simulate(hybrid744, load_duty(D), make_controller("conventional", hybrid744), dt_s=1e-5)
+
+
+def test_a_swallowed_ctrl_c_still_ends_the_command(monkeypatch):
+    """Ctrl-C raised inside a C callback (llvmlite's object cache, while numba compiles) is printed as
+    'ignored' and the run went on to exit 0 (seen on a cold cache). The command line's handler raises
+    KeyboardInterrupt and starts a daemon timer that ends the process ``INTERRUPT_GRACE_S`` later; the
+    unraisable hook keeps such an ignored KeyboardInterrupt off stderr, and passes everything else on."""
+    import types
+
+    from ems import cli
+    started = []
+
+    class Timer:
+        def __init__(self, delay, fn):
+            started.append((delay, fn))
+            self.daemon = False
+
+        def start(self):
+            started.append("started")
+    monkeypatch.setattr(cli.threading, "Timer", Timer)
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_sigint(signal.SIGINT, None)
+    assert started == [(cli.INTERRUPT_GRACE_S, cli._hard_interrupt), "started"]
+    seen = []
+    hook = cli._unraisable(seen.append)
+    hook(types.SimpleNamespace(exc_value=KeyboardInterrupt()))
+    hook(types.SimpleNamespace(exc_value=ValueError("x")))
+    assert [type(u.exc_value) for u in seen] == [ValueError]
