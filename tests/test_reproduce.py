@@ -19,7 +19,7 @@ def study(tmp_path_factory):
     import io
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        code = main(["reproduce", "--out", str(out), "--json"])
+        code = main(["reproduce", "--out", str(out), "--json", "--no-sensitivity"])
     return code, json.loads(buf.getvalue()), out
 
 
@@ -92,12 +92,26 @@ def test_reproduce_with_a_missing_case_folder_is_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "--cases" in err
 
 
-def test_sensitivity_rows_are_the_study_run_again_with_one_choice_replaced(study, hybrid744):
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    """The study with its sensitivity rows on the shipped cases with duty 6 alone (the shortest duty: the
+    rows run the study again per choice, 25 runs here instead of 184)."""
+    import shutil
+
+    from ems.studies.reproduce import reproduce
+    cases = tmp_path_factory.mktemp("small") / "cases"
+    shutil.copytree(CASES, cases, ignore=shutil.ignore_patterns("duties"))
+    (cases / "duties").mkdir()
+    shutil.copy(CASES / "duties" / "duty6.toml", cases / "duties" / "duty6.toml")
+    return reproduce(cases, None, progress=False)
+
+
+def test_sensitivity_rows_are_the_study_run_again_with_one_choice_replaced(small_study):
     """Each modelling choice has a computed row (``ems.studies.choices``), every run of it completed; its
-    change is its mean minus the study's. The charging-power row, checked by hand on duty 5: the
-    battery-preferred run at the best point (the tool's default) is the row's, and charging at the largest
-    power burns more (a kWh there costs more fuel than at the best point), so undoing it raises the saving."""
-    _, table, _ = study
+    change is its mean minus the study's. Charging at the largest power burns more than at the best point
+    (a kWh there costs more fuel), so undoing it raises the saving; the paper's literal ending gives the
+    hybrids the cool-down for free, so it raises both savings."""
+    table = small_study
     rows = {r["choice"]: r for r in table["sensitivity"]}
     assert set(rows) >= {"cooldown_alike", "cooldown_sourced", "charge_max_power", "curve_resistance",
                          "starting_resistance", "full_load_cap", "willans_low_load", "alternator_excitation"}
