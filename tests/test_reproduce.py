@@ -95,7 +95,7 @@ def test_reproduce_with_a_missing_case_folder_is_one_line(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def small_study(tmp_path_factory):
     """The study with its sensitivity rows on the shipped cases with duty 6 alone (the shortest duty: the
-    rows run the study again per choice, 25 runs here instead of 184)."""
+    rows run the study again per choice, 23 runs here instead of 184)."""
     import shutil
 
     from ems.studies.reproduce import reproduce
