@@ -620,9 +620,11 @@ def reproduce(cases="cases", out=None, *, dt_s: float = PLANT_DT_S, workers: int
 
 def sweep(vehicle, duties, sets, out, *, strategies=("diesel-preferred", "battery-preferred"), bound: bool = True,
           dt_s: float = PLANT_DT_S, step_s: float = 1.0, executor: str = "local", scheduler: str | None = None,
-          workers: int | None = None, progress: bool = True) -> Sweep:
+          workers: int | None = None, progress: bool = True, objective: str = "fuel",
+          economics="default") -> Sweep:
     """The sizing study (``ems sweep``): every combination of the ``sets`` axes, on every duty, with the
-    rules and the lower bound; resumed from ``out`` where a run is already there.
+    rules and the lower bound; resumed from ``out`` where a run is already there. With ``objective="cost"``,
+    the sizes are also ranked by their cost of ownership per year (``ems.studies.sweep_cost``).
 
     Parameters
     ----------
@@ -649,11 +651,22 @@ def sweep(vehicle, duties, sets, out, *, strategies=("diesel-preferred", "batter
         Processes.
     progress : bool
         A progress bar on stderr.
+    objective : {"fuel", "cost"}
+        ``"fuel"``: fuel at the start SOC [kg] and the gap to the bound [%]. ``"cost"``: also every run's cost
+        keys as one shift and a year of them (``ems.economics.shift_costs``: fuel, electricity, maintenance,
+        CO2 and battery wear [EUR], battery life [years]) and per scenario and strategy the cost of
+        ownership per year [EUR/year]: the annuity of the battery, engine and generator at the economics
+        file's prices over its service life at its discount rate, plus the running cost per year (operating
+        cost and the annuity of the battery's replacements), with the duties as equal shares of the year.
+    economics : str or pathlib.Path or sim.cases.economics.Economics
+        ``objective="cost"``: the prices (``"default"``: the shipped ``cases/economics/cz_2024.toml``);
+        not read for ``"fuel"``.
 
     Returns
     -------
     Sweep
-        ``to_pandas()``: a row per scenario, duty and strategy; ``totals()``; ``to_dict()``.
+        ``to_pandas()``: a row per scenario, duty and strategy; ``totals()``; ``to_dict()``; with the cost
+        objective also ``cost_of_ownership`` (``ownership_to_pandas()``), ``cost_optimal`` and ``pareto``.
 
     Examples
     --------
@@ -670,6 +683,7 @@ def sweep(vehicle, duties, sets, out, *, strategies=("diesel-preferred", "batter
     if isinstance(sets, dict):
         sets = [f"{path}={','.join(str(v) for v in values)}" for path, values in sets.items()]
     names = parse_strategies(",".join(strategies))
+    econ = _economics(economics) if objective == "cost" else None
     return Sweep(run_sweep(str(vehicle), [str(d) for d in duties], list(sets), out, strategies=names, bound=bound,
                            dt_s=dt_s, step_s=step_s, executor=executor, scheduler=scheduler, workers=workers,
-                           progress=progress))
+                           progress=progress, objective=objective, economics=econ))

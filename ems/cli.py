@@ -167,6 +167,11 @@ def _sweep_parser(sub):
                                                           "(run again to resume; default reports/sweep)")
     w.add_argument("--dt", type=plant_dt, default=0.1, help="plant step [s] (default 0.1)")
     w.add_argument("--step", type=step, default=1.0, help="decision interval of the bound [s] (default 1)")
+    w.add_argument("--objective", choices=["fuel", "cost"], default="fuel",
+                   help="fuel (default): fuel and gap to the bound; cost: also every run's costs and each "
+                        "scenario's cost of ownership per year, the cost-optimal size per strategy")
+    w.add_argument("--economics", default=None, metavar="FILE",
+                   help=f"--objective cost: prices, costs and emission factors (default {ECONOMICS})")
     w.add_argument("--json", action="store_true", help="print one JSON object (the rows included)")
 
 

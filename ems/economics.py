@@ -27,6 +27,10 @@ each time the old one reaches its end of life within the service life. The simpl
 those cash flows have repaid the capital, the discounted payback the same with each year's flow discounted at
 the file's rate, and the NPV their discounted sum over the service life (a battery left with life at the end
 counts nothing). A payback that does not come within the service life is None.
+
+For sizing (``ems sweep --objective cost``), ``ownership_cost`` turns the same cash flows of one vehicle
+(capital, operating cost, new batteries) into its cost of ownership per year: their present value times the
+annuity factor, the constant yearly payment that is worth as much.
 """
 from __future__ import annotations
 
@@ -201,6 +205,57 @@ def against_baseline(costs: dict, base: dict, vehicle, baseline, econ) -> dict:
                        econ.service_life_years)
     return dict(zip(keys, (saving, cash, capital, payback_years(flows), payback_years(flows, econ.discount_rate),
                            npv_eur(flows, econ.discount_rate)), strict=True))
+
+
+# ---- cost of ownership (ems sweep --objective cost) -------------------------------------------------------
+def annuity_factor(rate, years) -> float:
+    """The capital recovery factor [1/year]: the constant payment at the end of each of ``years`` years whose
+    sum discounted at ``rate`` a year is 1, ``r / (1 - (1 + r)^-N)`` (``1 / N`` at ``r`` = 0).
+
+    >>> round(annuity_factor(0.05, 20), 6), annuity_factor(0.0, 20)
+    (0.080243, 0.05)
+    """
+    if rate == 0.0:
+        return 1.0 / years
+    return rate / (1.0 - (1.0 + rate) ** -years)
+
+
+class Ownership(NamedTuple):
+    """What a vehicle costs to own a year [EUR/year] (``ownership_cost``)."""
+    capital_eur: float                        # battery, engine and generator at the file's prices
+    capital_per_year_eur: float               # its annuity over the service life
+    operating_per_year_eur: float             # fuel, electricity, maintenance, CO2 (no battery wear)
+    battery_replacement_per_year_eur: float   # the annuity of the new batteries bought within the service life
+    running_per_year_eur: float               # operating + battery replacement
+    per_year_eur: float                       # capital + running: the equivalent annual cost
+    battery_replacements: int
+
+
+def ownership_cost(vehicle, operating_per_year_eur, battery_life_years, econ) -> Ownership:
+    """The cost of owning ``vehicle`` a year over the economics file's service life [EUR/year]: the equivalent
+    annual cost of the cash flows the rebuild's payback uses (``cash_flows``: the capital in year 0, the
+    operating cost ``operating_per_year_eur`` every year, a new battery at the battery's price each time
+    ``battery_life_years`` runs out before the end of the service life, a battery left with life at the end
+    counting nothing), i.e. their present value at the file's discount rate times ``annuity_factor``:
+
+        per_year = a (C + sum_k B / (1 + r)^t_k) + O,   a = annuity_factor(r, N)
+
+    with C the battery, engine and generator at the file's prices (``components_eur``: what sizing changes;
+    the body, motors, converters and ``other_EUR`` are the same in every size and left out), B the battery's
+    price, t_k the replacement years and O the operating cost per year (fuel, electricity, maintenance, CO2:
+    the battery's wear is its replacements here, not also a running cost). N is the service life rounded up
+    to whole years, as ``cash_flows`` does. ``battery_life_years`` None (no ageing data): no replacement."""
+    capital = components_eur(vehicle, econ)
+    battery = battery_price_eur(vehicle, econ)
+    flows = cash_flows(capital, -operating_per_year_eur, battery, battery_life_years, econ.service_life_years)
+    years = len(flows) - 1
+    a = annuity_factor(econ.discount_rate, years)
+    per_year = -npv_eur(flows, econ.discount_rate) * a
+    replaced = cash_flows(0.0, 0.0, battery, battery_life_years, econ.service_life_years)
+    replacement = -npv_eur(replaced, econ.discount_rate) * a
+    n_new = int(round(-replaced.sum() / battery)) if battery > 0.0 else 0
+    return Ownership(capital, a * capital, float(operating_per_year_eur), replacement,
+                     float(operating_per_year_eur) + replacement, per_year, n_new)
 
 
 # ---- the rows of ems compare --------------------------------------------------------------------------

@@ -427,7 +427,9 @@ class Sweep:
     result : dict
         The object ``ems sweep --json`` prints: ``rows`` (one per scenario, duty and strategy: fuel [kg], fuel
         at the start SOC [kg], installed battery energy [kWh], mass [t], gap to the bound [%], ...), the
-        counts of runs made and resumed, the figures written.
+        counts of runs made and resumed, the figures written; with ``objective="cost"`` the rows' cost keys
+        [EUR] and ``cost_of_ownership`` (per scenario and strategy: capital [EUR], its annuity, running cost
+        and cost of ownership [EUR/year], battery life [years]), ``cost_optimal`` (per strategy) and ``pareto``.
     """
 
     def __init__(self, result: dict):
@@ -453,5 +455,16 @@ class Sweep:
         return totals(self.rows)
 
     def to_pandas(self):
-        """The rows (``results.csv``'s columns) as a DataFrame."""
+        """The rows (``results.csv``'s columns; with the cost objective their cost keys too) as a DataFrame."""
         return frame(self.rows, what="Sweep.to_pandas()")
+
+    @property
+    def cost_optimal(self) -> list:
+        """Per strategy, the scenario of least cost of ownership per year (``objective="cost"``; else empty)."""
+        return self.result.get("cost_optimal", [])
+
+    def ownership_to_pandas(self):
+        """The cost of ownership per scenario and strategy [EUR, EUR/year] as a DataFrame (``objective="cost"``)."""
+        if "cost_of_ownership" not in self.result:
+            raise ValueError("Sweep.ownership_to_pandas(): the sweep was not run with objective='cost'")
+        return frame(self.result["cost_of_ownership"], what="Sweep.ownership_to_pandas()")

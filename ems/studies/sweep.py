@@ -16,7 +16,10 @@ trace), so an edited duty, engine or map is a new task, never an old row resumed
 checksum of its cells (``row_sha``); a row that does not match (edited by hand, damaged, not UTF-8, not
 CSV) is dropped, with a note, and its task runs again. When every task is in, ``OUT/results.parquet``
 holds the sweep's rows (this grid's only) with the gap of each strategy to the bound of its scenario and
-duty (``gap_bound_pct``), and the figures are written (``ems.studies.sweep_figures``).
+duty (``gap_bound_pct``), and the figures are written (``ems.studies.sweep_figures``). With
+``objective="cost"`` every row is priced as a shift and every scenario and strategy gets its cost of
+ownership per year, the cost-optimal scenario per strategy and the Pareto front of capital against running
+cost (``ems.studies.sweep_cost``).
 
 One sweep at a time per folder: ``OUT/sweep.lock`` (``ems.outputs.FolderLock``) refuses a second sweep
 (one line, exit 2); the lock of a process that no longer runs is taken over with a note. While a sweep
@@ -80,9 +83,15 @@ INFO = ("scenario", "engine_model", "engine_kW", "generator_kW", "installed_kWh"
         "mass_t", "adhesion_mass_t", "mass_derived", "over_mass_limit")
 RESULT = ("completed", "status", "fuel_kg", "fuel_soc_corrected_kg", "soc_end", "duration_min", "engine_starts",
           "engine_on_min", "idle_min", "time_lost_s", "compute_s")
+# what a run's cost needs beside RESULT (``ems.economics.row_use``: the recharge's engine time, the battery's wear):
+# journalled for every objective, so that a fuel sweep's folder is costed later without a run; in the rows
+# of ``--objective cost`` only
+USE = ("recharge_kg", "recharge_s", "battery_throughput_kWh", "battery_equivalent_full_cycles",
+       "battery_cycle_wear_share", "battery_max_dod", "battery_rainflow_cycles")
 JOURNAL = "results.csv"
 TABLE = "results.parquet"
-FIGURES = ("fuel_vs_battery.png", "pareto.png", "gap_vs_battery.png")   # ems.studies.sweep_figures
+FIGURES = ("fuel_vs_battery.png", "pareto.png", "gap_vs_battery.png",   # ems.studies.sweep_figures
+           "cost_of_ownership.png", "cost_pareto.png")                  # the last two: --objective cost
 
 
 @dataclass(frozen=True)
@@ -135,7 +144,7 @@ def _write_once(path: Path, text: str):
 
 
 def columns(axes) -> list[str]:
-    return list(KEY) + [p for p, _ in axes] + list(INFO) + list(RESULT) + [CHECKSUM]
+    return list(KEY) + [p for p, _ in axes] + list(INFO) + list(RESULT) + list(USE) + [CHECKSUM]
 
 
 def task_key(sc: Scenario, duty: str, duty_sha: str, strategy: str, dt_s: float, step_s: float) -> tuple:
@@ -209,13 +218,16 @@ def _journal_lines(path: Path):
     return lines, bad
 
 
-def read_journal(path: Path, cols: list[str] | None = None, damaged: list | None = None) -> list[dict]:
+def read_journal(path: Path, cols: list[str] | None = None, damaged: list | None = None,
+                 without_use: list | None = None) -> list[dict]:
     """The complete, intact rows of a journal. A line cut short by a kill, a line that is not UTF-8 or not
     CSV, a row of the wrong length and a row whose checksum does not match its cells (edited or damaged)
     are left out (their line numbers appended to ``damaged``): their tasks run again. With ``cols``, a
     journal with other columns is a SweepError (another sweep's folder, or one written before the
-    checksums)."""
+    checksums), except one of this sweep written without the ``USE`` columns (an earlier version): none of
+    its rows is read (their line numbers appended to ``without_use``), so their tasks run again."""
     damaged = [] if damaged is None else damaged
+    without_use = [] if without_use is None else without_use
     if not path.exists():
         return []
     lines, bad = _journal_lines(path)
@@ -229,6 +241,9 @@ def read_journal(path: Path, cols: list[str] | None = None, damaged: list | None
         header = next(csv.reader([lines[0][1]]))
     except csv.Error:
         header = []
+    if cols is not None and header != cols and header == [c for c in cols if c not in USE]:
+        without_use.extend(n for n, line in lines[1:] if line)
+        return []
     if cols is not None and header != cols:
         if header[-1:] != [CHECKSUM] or "inputs_sha" not in header:
             raise SweepError(f"--out {path.parent}: {path.name} is not a journal of this ems sweep (no row "
@@ -267,7 +282,8 @@ class Journal:
     def __init__(self, path: Path, cols: list[str]):
         self.path, self.cols = path, cols
         self.damaged: list[int] = []
-        self.rows = read_journal(path, cols, self.damaged)
+        self.without_use: list[int] = []      # rows of an earlier version, without the USE columns
+        self.rows = read_journal(path, cols, self.damaged, self.without_use)
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(cols)
         text = buf.getvalue() + "".join(_row_line(r, cols) for r in self.rows)
@@ -401,8 +417,15 @@ def plan_tasks(scenarios, duties, strategies, dt_s, step_s, done: set, task_fn):
 def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=DEFAULT_STRATEGIES,
           bound: bool = True, dt_s: float = 0.1, step_s: float = 1.0, executor: str = "local",
           scheduler: str | None = None, workers: int | None = None, progress: bool = True,
-          figures: bool = True, task_fn=run_scenario_task, note=_note) -> dict:
+          figures: bool = True, task_fn=run_scenario_task, note=_note, objective: str = "fuel",
+          economics=None) -> dict:
     """Run (or resume) the sweep; returns {"rows", "ran", "resumed", "scenarios", "out", "wall_s", ...}.
+
+    With ``objective="cost"`` and ``economics`` (``sim.cases.economics.Economics``) the rows also carry their
+    cost keys and the recharge's and the battery's figures, and the result the keys of
+    ``ems.studies.sweep_cost.cost_result`` (``cost_of_ownership``, ``cost_optimal``, ``pareto``, ...); the
+    runs are the same for both objectives (the journal holds what either needs), so a fuel sweep's folder is
+    costed by running it again with the cost objective.
 
     In this order: the strategies, the executor and the ``--set`` axes are checked (the grid's size
     included: ``scenario.check_grid_size``) before anything is written; ``out`` is locked (``sweep.lock``,
@@ -419,6 +442,11 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
     strategies = tuple(s for s in STRATEGIES if s in strategies or (bound and s == "bound"))
     if executor not in ("local", "dask"):
         raise SweepError(f"--executor: local or dask, got {executor!r}")
+    from ems.studies.sweep_cost import OBJECTIVES, cost_result
+    if objective not in OBJECTIVES:
+        raise SweepError(f"--objective: {' or '.join(OBJECTIVES)}, got {objective!r}")
+    if objective == "cost" and economics is None:
+        raise SweepError("--objective cost: needs an economics file (--economics)")
     axes = parse_sets(sets)
     duties = [str(d) for d in dict.fromkeys(duties)]
     with FolderLock(make_folder(out), "ems sweep", note=note):
@@ -428,12 +456,16 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
             marker = Result(out, "ems sweep").begin(remove=stale_outputs(out))
             if journal.damaged:
                 note(_damaged_note(out / JOURNAL, journal.damaged))
+            if journal.without_use:
+                note(f"{out / JOURNAL}: {len(journal.without_use)} rows written without the recharge and battery "
+                     f"wear columns (an earlier ems sweep): their tasks run again")
             keys, meta, calls = plan_tasks(scenarios, duties, strategies, dt_s, step_s, journal.done(), task_fn)
 
             def record(key, row):
                 sc = meta[key]
                 params = {p: (Path(v).stem if p == ENGINE else v) for p, v in sc.assignments.items()}
-                journal.append({**dict(zip(KEY, key)), **params, **sc.info, **{c: row.get(c) for c in RESULT}})
+                journal.append({**dict(zip(KEY, key)), **params, **sc.info,
+                                **{c: row.get(c) for c in RESULT + USE}})
 
             if calls:
                 if executor == "dask":
@@ -444,6 +476,13 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
             journal.close()
         resumed = len(meta) - len(calls)
         rows = table(journal.rows, scenarios, duties, strategies, keys)
+        costs = {}
+        if objective == "cost":
+            from sim.cases.vehicles import load_vehicle
+            costs = cost_result(rows, {sc.id: load_vehicle(sc.file) for sc in scenarios}, dict(axes), duties,
+                                economics)
+        else:   # the rows of the fuel objective as they were before the USE columns
+            rows = [{k: v for k, v in r.items() if k not in USE} for r in rows]
         written = [out / JOURNAL]
         if write_table(rows, out / TABLE) is not None:
             written.append(out / TABLE)
@@ -454,10 +493,15 @@ def sweep(vehicle: str, duties: list[str], sets: list[str], out, *, strategies=D
         if figures:
             from ems.studies.sweep_figures import write_figures
             result["figures"] = write_figures(totals(rows), strategies, out)
+            if costs:
+                from ems.studies.sweep_figures import write_cost_figures
+                result["figures"] += write_cost_figures(costs, [p for p, _ in axes], out)
             written += [Path(f) for f in result["figures"]]
+        result.update(costs)
         marker.add(*written)
         marker.finish({"tasks": len(meta), "scenarios": len(scenarios), "duties": duties,
-                       "strategies": list(strategies), "axes": [p for p, _ in axes]})
+                       "strategies": list(strategies), "axes": [p for p, _ in axes],
+                       **({"objective": objective} if costs else {})})
     return result
 
 
