@@ -153,9 +153,11 @@ def write_cost_figures(costs: dict, axes, out) -> list[str]:
                        color="red", ms=9, mew=1.5)
         o = optimal.get(s)
         if o is not None:
+            row = next(r for r in own if r["scenario_id"] == o["scenario_id"] and r["strategy"] == s)
+            other = next(iter(_groups([row], axes, x_key)))
             a.plot([o[x_key]], [k * o["cost_of_ownership_per_year_eur"]], "*", ms=15, mec="black", mew=0.8,
                    color=COLOURS.get(s, "tab:brown"), zorder=5,
-                   label=f"{s} optimum: {_size(o[x_key])} {x_unit}, "
+                   label=f"{s} optimum: {_size(o[x_key])} {x_unit}{', ' + other if other else ''}, "
                          f"{k * o['cost_of_ownership_per_year_eur']:.1f} kEUR/yr")
     a.set(xlabel=x_label, ylabel="cost of ownership [kEUR/year]",
           title="Cost of ownership per year (capital annuity + running cost)"
