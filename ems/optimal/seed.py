@@ -9,7 +9,10 @@ sequence, the powers it keeps above the envelope's contact point, and the warm s
   full power at once; the NLP and the simulator ramp it (``ems.optimal.start_cost``): where the ramp could
   not give, in the first intervals of a run, what keeps the battery within ``MUST_ON_SHARE`` of its
   discharge limit at the DP's SOC, the run starts earlier, by as many intervals as the ramp needs to reach
-  that power (joining the run before if they meet). Then the user's minimum on-time lengthens runs that
+  that power (joining the run before if they meet). A run whose ramp, up to the NLP's ceiling, cannot give
+  the generator energy the DP gave in it starts earlier until it can (a DP whose runs are short and at full
+  power, as one that prices the engine's running time plans them, would otherwise leave the NLP short of
+  energy). Then the user's minimum on-time lengthens runs that
   are shorter, and off-gaps shorter than the minimum off-time are kept on. The DP optimises neither time;
   they are imposed after.
 * **Lower bounds.** Where the DP runs the engine at or above the envelope's first contact point
@@ -65,6 +68,24 @@ def start_for_ramp(on, need_W, first_W, up_W) -> np.ndarray:
     return out
 
 
+def start_for_energy(on, p_dp_W, q_max_W, first_W, up_W) -> np.ndarray:
+    """``on`` with every run started early enough that the ramp (first interval ``first_W``, then ``up_W`` more
+    per interval, at most ``q_max_W``) can give in it the generator energy ``p_dp_W`` the DP gave there (the sum of
+    its powers over the run's intervals); a run that meets the one before joins it."""
+    out = np.asarray(on, dtype=bool).copy()
+    p_dp, q_max = np.asarray(p_dp_W, dtype=float), np.asarray(q_max_W, dtype=float)
+
+    def reach_sum(k0, k1):
+        return float(np.sum(np.minimum(q_max[k0:k1], first_W + up_W * np.arange(k1 - k0))))
+
+    for k0, k1 in reversed(runs(out)):
+        need, start = float(np.sum(p_dp[k0:k1])), k0
+        while start > 0 and not out[start - 1] and reach_sum(start, k1) < need:
+            start -= 1
+        out[start:k0] = True
+    return out
+
+
 def with_min_times(on, dt_s, min_on_s=0.0, min_off_s=0.0) -> np.ndarray:
     """``on`` with runs lengthened to ``min_on_s`` and inner off-gaps shorter than ``min_off_s`` kept on."""
     out = np.asarray(on, dtype=bool).copy()
@@ -78,11 +99,14 @@ def with_min_times(on, dt_s, min_on_s=0.0, min_off_s=0.0) -> np.ndarray:
     return out
 
 
-def engine_sequence(vehicle, dp_plan, first_W, up_W, min_on_s=0.0, min_off_s=0.0) -> np.ndarray:
-    """The NLP's on/off sequence (1.0 / 0.0) from the DP's plan (module docstring)."""
+def engine_sequence(vehicle, dp_plan, first_W, up_W, min_on_s=0.0, min_off_s=0.0, q_max_W=None) -> np.ndarray:
+    """The NLP's on/off sequence (1.0 / 0.0) from the DP's plan (module docstring); ``q_max_W``: the NLP's
+    ceiling on the generator set's power per interval (None: no energy check of the runs)."""
     need = generator_need_W(vehicle, dp_plan)
     on = (dp_plan.on > 0.5) | (generator_need_W(vehicle, dp_plan, share=1.0) > 0.0)
     on = start_for_ramp(on, need, first_W, up_W)
+    if q_max_W is not None:
+        on = start_for_energy(on, dp_plan.p_gen_W * (dp_plan.on > 0.5), q_max_W, first_W, up_W)
     return with_min_times(on, dp_plan.dt_s, min_on_s, min_off_s).astype(float)
 
 
