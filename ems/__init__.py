@@ -16,8 +16,9 @@ True
 """
 __all__ = [
     "load_vehicle", "vehicle_from_dict", "load_duty", "duty_from_dict", "perturb", "strategies",
-    "simulate", "run_mpc", "optimize", "lower_bound", "own_bound", "gap_pct", "compare", "reproduce", "sweep",
-    "Run", "Optimum", "LowerBound", "Comparison", "Reproduction", "Sweep", "RunSummary", "CaseError",
+    "simulate", "run_mpc", "optimize", "wear_front", "lower_bound", "own_bound", "gap_pct", "compare", "reproduce",
+    "sweep", "Run", "Optimum", "WearFront", "LowerBound", "Comparison", "Reproduction", "Sweep", "RunSummary",
+    "CaseError",
 ]
 
 

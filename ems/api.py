@@ -27,15 +27,24 @@ import math
 from pathlib import Path
 
 from ems import registry
-from ems.runs import Comparison, LowerBound, Optimum, Reproduction, Run, Sweep
+from ems.runs import (
+    Comparison,
+    LowerBound,
+    Optimum,
+    Reproduction,
+    Run,
+    Sweep,
+    WearFront,
+)
 from sim.cases.duties import duty_from_dict, load_duty
 from sim.cases.perturbations import PERTURBATIONS
 from sim.cases.vehicles import load_vehicle, vehicle_from_dict
 
 __all__ = [
     "load_vehicle", "vehicle_from_dict", "load_duty", "duty_from_dict", "perturb", "strategies",
-    "simulate", "run_mpc", "optimize", "lower_bound", "own_bound", "gap_pct", "compare", "reproduce", "sweep",
-    "Run", "Optimum", "LowerBound", "Comparison", "Reproduction", "Sweep", "RunSummary", "CaseError",
+    "simulate", "run_mpc", "optimize", "wear_front", "lower_bound", "own_bound", "gap_pct", "compare", "reproduce",
+    "sweep", "Run", "Optimum", "WearFront", "LowerBound", "Comparison", "Reproduction", "Sweep", "RunSummary",
+    "CaseError",
 ]
 
 from sim.cases.errors import CaseError  # noqa: E402  (re-exported: the error of a malformed case)
@@ -294,13 +303,15 @@ def _check_soc_end(vehicle, soc_end):
 def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: float | None = None,
              start_cost_kg: float | None = None, min_on_s: float = 0.0, min_off_s: float = 0.0,
              soc_points: int = 601, levels: int = 51, grid_tolerance: bool = True, rules: bool = False,
-             sim_dt_s: float = PLANT_DT_S, log_every: int = 1) -> Optimum:
-    """The fuel-optimal engine/battery split of a duty known in advance, replayed in the simulator
+             sim_dt_s: float = PLANT_DT_S, log_every: int = 1, objective: str = "fuel", wear_weight: float = 1.0,
+             wear_scale: float | None = None, economics="default") -> Optimum:
+    """The optimal engine/battery split of a duty known in advance, replayed in the simulator
     (``ems optimize``).
 
     The split is planned over ``dt_s`` intervals for the trajectory the train control drives in the
     battery-preferred run, with the simulator's own equations, then run by a plan follower at the plant
-    step and checked against its plan (a warning beyond 1 %).
+    step and checked against its plan (a warning beyond 1 %). It minimises the fuel, or the running cost of
+    the shift (``objective="cost"``, ``ems.optimal.objective``).
 
     Parameters
     ----------
@@ -332,6 +343,18 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
         The replay's plant step [s].
     log_every : int
         The replay's logging.
+    objective : {"fuel", "cost"}
+        What the plan minimises: the fuel, or the fuel plus the engine's maintenance and the battery's
+        weighted cycle wear at ``economics``' prices, in kg of fuel (``ems.optimal.objective``).
+    wear_weight : float
+        cost: the weight of the battery's wear [-] (1: at its price; 0: free; more: its life valued above
+        its price, the trade-off between fuel and battery life).
+    wear_scale : float, optional
+        cost: the wear proxy's scale [-] (``ems.optimal.objective``); None: calibrated on the fuel optimum
+        of the same duty and method, solved and replayed first (its figures under ``fuel_optimum``).
+    economics : str or pathlib.Path or sim.cases.economics.Economics or None
+        The prices of the cost objective and of the replay's cost keys ("default": the shipped
+        ``cases/economics/cz_2024.toml``; None: no cost keys, and only the fuel objective).
 
     Returns
     -------
@@ -354,36 +377,62 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
     >>> best.plan.status, best.fuel_kg < ems.simulate(vehicle, duty, "battery-preferred").fuel_soc_corrected_kg
     ('Solve_Succeeded', True)
     """
-    from ems.checks import replay_warning
-    from ems.optimal.demand import reference_demand
-    from ems.optimal.dp import DpOptions
-    from ems.optimal.plan_follower import PlanFollower, replay_report
-    from ems.optimal.recharge import at_soc
-    from sim.simulator import simulate as run
+    from ems.optimal.objective import objective as make_objective
     if method not in ("nlp", "dp"):
         raise ValueError(f"method must be 'nlp' or 'dp' (the bound: lower_bound()), got {method!r}")
     _need_battery(vehicle, "there is no engine/battery split to optimise")
     _check_soc_end(vehicle, soc_end)
-    if method == "nlp":
-        from ems.optimal.nlp import NlpOptions
-        from ems.optimal.optimize import compare_with_rules, plan_and_replay
-        opts = NlpOptions(soc_end=soc_end, start_cost_kg=start_cost_kg, min_on_s=min_on_s, min_off_s=min_off_s,
-                          dp=DpOptions(soc_points=soc_points, levels=levels, grid_tolerance=False))
-        plan, result, report = plan_and_replay(vehicle, duty, dt_s=dt_s, sim_dt_s=sim_dt_s, opts=opts,
-                                               log_every=log_every)
-        warning = replay_warning(plan.fuel_kg, report.get("replay_error_start_soc_pct"))
-        replay = Run(result, plan=dict(report), warnings=[warning] if warning else [])
-        report["warnings"] = [warning] if warning else []
-        if rules:
-            report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg, sim_dt_s=sim_dt_s)
-        report.update({"vehicle": vehicle.name, "duty": duty.name, "method": method})
-        at_start = plan.fuel_kg + at_soc(vehicle, float(plan.soc[-1]), engine_on=bool(plan.on[-1] > 0.5),
-                                         dt_s=sim_dt_s).kg
-        return Optimum(method, plan, replay, report, at_start)
-    from ems.optimal.dp import solve
+    econ = None if economics is None else _economics(economics)
+    make_objective(objective, vehicle, econ, wear_weight, wear_scale or 1.0)   # a wrong input said before any solve
+    solve = _nlp_optimum if method == "nlp" else _dp_optimum
+    kw = dict(dt_s=dt_s, soc_end=soc_end, start_cost_kg=start_cost_kg, min_on_s=min_on_s, min_off_s=min_off_s,
+              soc_points=soc_points, levels=levels, grid_tolerance=grid_tolerance, sim_dt_s=sim_dt_s)
+    fuel_best = None
+    if objective == "cost" and wear_scale is None:
+        fuel_best = solve(vehicle, duty, rules=False, log_every=log_every, priced=make_objective("fuel", vehicle),
+                          **kw).with_economics(econ)
+        wear_scale = fuel_best.calibrated_wear_scale()
+    priced = make_objective(objective, vehicle, econ, wear_weight, wear_scale or 1.0)
+    best = solve(vehicle, duty, rules=rules, log_every=log_every, priced=priced, **kw)
+    best = best if econ is None else best.with_economics(econ)
+    return best if fuel_best is None else best.against(fuel_best)
+
+
+def _nlp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, min_on_s, min_off_s, soc_points, levels,
+                 grid_tolerance, rules, sim_dt_s, log_every, priced) -> Optimum:
+    """``optimize``'s NLP: plan, replay and report."""
+    from ems.checks import replay_warning
+    from ems.optimal.dp import DpOptions
+    from ems.optimal.nlp import NlpOptions
+    from ems.optimal.optimize import compare_with_rules, plan_and_replay
+    from ems.optimal.recharge import at_soc
+    opts = NlpOptions(soc_end=soc_end, start_cost_kg=start_cost_kg, min_on_s=min_on_s, min_off_s=min_off_s,
+                      dp=DpOptions(soc_points=soc_points, levels=levels, grid_tolerance=False), objective=priced)
+    plan, result, report = plan_and_replay(vehicle, duty, dt_s=dt_s, sim_dt_s=sim_dt_s, opts=opts,
+                                           log_every=log_every)
+    warning = replay_warning(plan.fuel_kg, report.get("replay_error_start_soc_pct"))
+    replay = Run(result, plan=dict(report), warnings=[warning] if warning else [])
+    report["warnings"] = [warning] if warning else []
+    if rules:
+        report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg, sim_dt_s=sim_dt_s)
+    report.update({"vehicle": vehicle.name, "duty": duty.name, "method": "nlp"})
+    report.update(_objective_keys(priced, plan, vehicle))
+    at_start = plan.fuel_kg + at_soc(vehicle, float(plan.soc[-1]), engine_on=bool(plan.on[-1] > 0.5),
+                                     dt_s=sim_dt_s).kg
+    return Optimum("nlp", plan, replay, report, at_start)
+
+
+def _dp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, soc_points, levels, grid_tolerance, sim_dt_s,
+                log_every, priced, **_nlp_only) -> Optimum:
+    """``optimize``'s DP: plan, replay and report."""
+    from ems.checks import replay_warning
+    from ems.optimal.demand import reference_demand
+    from ems.optimal.dp import DpOptions, solve
+    from ems.optimal.plan_follower import PlanFollower, replay_report
+    from sim.simulator import simulate as run
     demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s)
     plan = solve(vehicle, demand, DpOptions(soc_points=soc_points, levels=levels, start_cost_kg=start_cost_kg,
-                                             soc_end=soc_end, grid_tolerance=grid_tolerance))
+                                             soc_end=soc_end, grid_tolerance=grid_tolerance, objective=priced))
     result = run(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"), dt_s=sim_dt_s,
                  log_every=log_every)
     rep = replay_report(plan, result)
@@ -395,7 +444,66 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
               "start_cost_kg": plan.start_cost_kg, "replay_error_pct": rep["replay_error_pct"],
               "replay_error_start_soc_pct": rep["replay_error_start_soc_pct"],
               "warnings": [warning] if warning else [], "vehicle": vehicle.name, "duty": duty.name}
-    return Optimum(method, plan, Run(result, warnings=report["warnings"]), report, plan.fuel_soc_corrected_kg)
+    report.update(_objective_keys(priced, plan, vehicle))
+    return Optimum("dp", plan, Run(result, warnings=report["warnings"]), report, plan.fuel_soc_corrected_kg)
+
+
+def _objective_keys(priced, plan, vehicle) -> dict:
+    """What the plan minimised (``ems.optimal.objective``), its figure [kg of fuel] and the cycle wear its SOC
+    path has by the optimisers' proxy (the replay's rainflow figure is ``battery_cycle_wear_share``)."""
+    from ems.optimal.objective import proxy_wear_share
+    out = priced.to_dict()
+    out["objective_kg"] = plan.objective_kg
+    out["plan_wear_share_proxy"] = proxy_wear_share(vehicle, plan.soc, plan.dt_s)
+    return out
+
+
+def wear_front(vehicle, duty, weights, method: str = "nlp", *, economics="default", **options) -> WearFront:
+    """The trade-off between fuel and battery life on a duty (``ems optimize --wear-front``,
+    ``ems.studies.wear_front``): its fuel optimum, then its cost optimum at each wear weight of ``weights``,
+    each replayed and priced.
+
+    Parameters
+    ----------
+    vehicle, duty, method
+        As for ``optimize``.
+    weights : sequence of float
+        The wear weights [-] (each >= 0; 1: the battery at the economics file's price).
+    economics : str or pathlib.Path or sim.cases.economics.Economics
+        The prices ("default": the shipped ``cases/economics/cz_2024.toml``).
+    **options
+        ``optimize``'s other options (``dt_s``, ``soc_points``, ``levels``, ``soc_end``, ...).
+
+    Returns
+    -------
+    WearFront
+        ``rows`` (the fuel optimum first, then a row per weight: replayed fuel [kg], rainflow cycle wear [-],
+        battery life [years], cost of a shift [EUR], ...), ``to_dict()``, ``to_pandas()``, ``write(out)`` (the
+        figure).
+
+    Examples
+    --------
+    >>> import ems
+    >>> vehicle = ems.load_vehicle("cases/vehicles/hybrid744.toml")
+    >>> duty = ems.load_duty("examples/short_duty.toml")                # 4 minutes, 8 wagons, 600 m
+    >>> front = ems.wear_front(vehicle, duty, [1, 8], method="dp", soc_points=201, grid_tolerance=False)
+    >>> [r["label"] for r in front.rows]
+    ['fuel optimum', 'w = 1', 'w = 8']
+    """
+    from ems.studies.wear_front import mark_dominated, point
+    weights = [float(w) for w in weights]
+    if not weights:
+        raise ValueError("wear_front: give at least one wear weight")
+    econ = _economics(economics)
+    fuel_best = optimize(vehicle, duty, method, economics=econ, **options)
+    scale = fuel_best.calibrated_wear_scale()
+    rows = [point("fuel optimum", None, fuel_best)]
+    for w in weights:
+        best = optimize(vehicle, duty, method, objective="cost", wear_weight=w, wear_scale=scale, economics=econ,
+                        **options)
+        rows.append(point(f"w = {w:g}", w, best))
+    return WearFront({"vehicle": vehicle.name, "duty": duty.name, "method": method, "objective": "cost",
+                      "wear_proxy_scale": scale, "economics": econ.path, "rows": mark_dominated(rows)})
 
 
 def lower_bound(vehicle, duty, *, sim_dt_s: float = PLANT_DT_S) -> LowerBound:

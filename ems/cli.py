@@ -33,6 +33,8 @@ from ems.commands.arguments import (
     soc_points,
     start_cost,
     step,
+    wear_front,
+    wear_weight,
     workers,
 )
 from ems.commands.compare import cmd_compare
@@ -111,6 +113,16 @@ def _optimize_parser(sub):
     o.add_argument("--start-cost", type=start_cost, default=None,
                    help="fuel cost of a start [kg] (default: calibrated on the simulator's start, about 5 g "
                         "for the DP, 4 g beyond the NLP's modelled ramp)")
+    o.add_argument("--objective", default="fuel", choices=["fuel", "cost"],
+                   help="nlp, dp: what the plan minimises: fuel (default), or cost: fuel, engine maintenance and "
+                        "the battery's weighted wear at --economics' prices")
+    o.add_argument("--wear-weight", type=wear_weight, default=1.0,
+                   help="--objective cost: the weight of the battery's wear (1: at its price, default)")
+    o.add_argument("--wear-front", type=wear_front, default=None, metavar="W,W,...",
+                   help="--objective cost: the fuel optimum and the cost optimum at each of these wear weights, "
+                        "replayed: the trade-off between fuel and battery life (a figure with --out)")
+    o.add_argument("--economics", default=ECONOMICS, metavar="FILE",
+                   help=f"nlp, dp: the prices of the cost objective and of the replay's cost keys (default {ECONOMICS})")
     o.add_argument("--out", help="folder for the plan (CSV) and figures")
     o.add_argument("--json", action="store_true", help="print one JSON object")
 

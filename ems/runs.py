@@ -263,6 +263,34 @@ class Optimum:
         """The object ``ems optimize --method nlp|dp --json`` prints."""
         return dict(self._report)
 
+    def with_economics(self, economics) -> "Optimum":
+        """The same optimum with its replay priced at ``economics`` (``Run.with_economics``): the replay's cost
+        keys (EUR per shift and year, battery wear by the rainflow count, CO2) added to ``to_dict()``."""
+        replay = self.replay.with_economics(economics)
+        report = dict(self._report)
+        report.update(replay.costs or {})
+        return Optimum(self.method, self.plan, replay, report, self.fuel_soc_corrected_kg)
+
+    def calibrated_wear_scale(self) -> float:
+        """The wear proxy's scale that this optimum's replay gives (``ems.optimal.objective``): its rainflow
+        cycle wear over the proxy's figure of its plan (needs ``with_economics``' keys)."""
+        from ems.optimal.objective import calibrated_wear_scale
+        return calibrated_wear_scale(self.plan.soc, self.plan.dt_s, self._report.get("battery_cycle_wear_share"),
+                                     self.replay.vehicle)
+
+    def against(self, fuel_optimum: "Optimum") -> "Optimum":
+        """This (cost) optimum with the fuel optimum of the same duty beside it: ``fuel_optimum`` (its fuel,
+        replay and cost keys) and ``cost_saving_per_shift_eur`` (its replayed cost per shift less this one's)."""
+        other = fuel_optimum.to_dict()
+        keys = ("fuel_kg", "replay_fuel_kg", "cost_per_shift_eur", "cost_per_year_eur", "battery_cycle_wear_share",
+                "battery_life_years", "battery_throughput_kWh", "engine_h", "objective_kg", "plan_wear_share_proxy")
+        report = dict(self._report)
+        report["fuel_optimum"] = {k: other.get(k) for k in keys}
+        report["fuel_optimum"]["replay_fuel_soc_corrected_kg"] = fuel_optimum.replay.fuel_soc_corrected_kg
+        mine, theirs = report.get("cost_per_shift_eur"), other.get("cost_per_shift_eur")
+        report["cost_saving_per_shift_eur"] = None if mine is None or theirs is None else theirs - mine
+        return Optimum(self.method, self.plan, self.replay, report, self.fuel_soc_corrected_kg)
+
     def write(self, out, stem: str | None = None) -> list:
         """The plan and its figures into the folder ``out`` (what ``ems optimize --out`` writes):
         ``<stem>_plan.csv`` (a row per interval), ``<stem>_vs_battery-preferred.png`` (SOC, generator set
@@ -292,6 +320,48 @@ class Optimum:
         from sim.units import unit_of
         df.attrs["units"] = {c: unit_of(c) for c in df.columns}
         return df
+
+
+class WearFront:
+    """The trade-off between fuel and battery life on one duty (``ems.api.wear_front``,
+    ``ems.studies.wear_front``).
+
+    Attributes
+    ----------
+    rows : list of dict
+        The fuel optimum first, then a row per wear weight: ``replay_fuel_soc_corrected_kg`` [kg],
+        ``battery_cycle_wear_share`` [1] (rainflow count of the replay), ``battery_life_years`` [years],
+        ``cost_per_shift_eur`` [EUR], ``dominated`` (bool), ...
+    """
+
+    def __init__(self, front: dict):
+        self._front = front
+
+    def __repr__(self):
+        return f"<WearFront {self._front['duty']}: {len(self.rows)} points ({self._front['method']})>"
+
+    @property
+    def rows(self) -> list:
+        return self._front["rows"]
+
+    def to_dict(self) -> dict:
+        """The object ``ems optimize --wear-front ... --json`` prints."""
+        return dict(self._front)
+
+    def to_pandas(self):
+        """A row per point, the units in the column names and in ``attrs["units"]``. Needs pandas."""
+        pd = require_pandas("WearFront.to_pandas()")
+        df = pd.DataFrame(self.rows)
+        from sim.units import unit_of
+        df.attrs["units"] = {c: unit_of(c) for c in df.columns}
+        return df
+
+    def write(self, out, stem: str | None = None) -> list:
+        """The front's figure into the folder ``out``: ``<stem>_wear_front.png``."""
+        from ems.outputs import stem as safe_stem
+        from ems.studies.wear_front import plot
+        name = stem or safe_stem(self._front["vehicle"], self._front["duty"], self._front["method"])
+        return [plot(self._front, Path(out) / f"{name}_wear_front.png")]
 
 
 class LowerBound:

@@ -98,7 +98,7 @@ def cases_for(v):
         (aux.engine_aux_W, lambda: (float(RNG.integers(0, 2)), U(-1e4, 4.5e5), e, m, a)),
         (aux.reservoir_pressure_bar, lambda: (U(8, 10), 1.0, 10.0, U(0, 1e6), 0.1, a)),
         (aux.compressor_state, lambda: (U(8, 10.5), 1.0, a)),
-        (wear.wear_rate_proxy_per_s, lambda: (U(-1.2e6, 1.2e6), b.capacity_J, v.battery_ageing)),
+        (wear.wear_rate_proxy_per_s, lambda: (U(-1.2e6, 1.2e6), b.capacity_J, v.battery_ageing, U(1e-3, 0.1))),
     ]
 
 

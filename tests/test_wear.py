@@ -109,15 +109,16 @@ def test_the_proxy_is_convex_and_matches_a_full_cycle():
     over it gives the same within its smoothing (0.001 C: 1e-3 relative). Its second differences are >= 0
     (convex) and it is 0 at rest."""
     proxy = on(wear.wear_rate_proxy_per_s, xp_numpy)
+    S = wear.SMOOTH_PER_H
     cap = 100.0 * J_PER_KWH
     p3 = 3.0 * cap / S_PER_H                     # 3 C in W
-    assert float(proxy(p3, cap, AGEING)) * (2.0 / 3.0 * S_PER_H) == pytest.approx(1.32 / N_REF, rel=1e-3)
-    assert float(proxy(-p3, cap, AGEING)) == float(proxy(p3, cap, AGEING))
-    assert float(proxy(0.0, cap, AGEING)) == 0.0
+    assert float(proxy(p3, cap, AGEING, S)) * (2.0 / 3.0 * S_PER_H) == pytest.approx(1.32 / N_REF, rel=1e-3)
+    assert float(proxy(-p3, cap, AGEING, S)) == float(proxy(p3, cap, AGEING, S))
+    assert float(proxy(0.0, cap, AGEING, S)) == 0.0
     p = np.linspace(-6.0, 6.0, 2401) * cap / S_PER_H
-    w = proxy(p, cap, AGEING)
+    w = proxy(p, cap, AGEING, S)
     assert np.all(np.diff(w, 2) >= -1e-18)       # rounding of values near 1e-8
-    assert float(wear.wear_rate_proxy_per_s(p3, cap, AGEING)) == pytest.approx(float(proxy(p3, cap, AGEING)))
+    assert float(wear.wear_rate_proxy_per_s(p3, cap, AGEING, S)) == pytest.approx(float(proxy(p3, cap, AGEING, S)))
 
 
 # ---- the economics file and a shift's costs ----------------------------------------------------------

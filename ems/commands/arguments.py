@@ -90,6 +90,23 @@ levels = count_named("--levels", LEVELS, "fewer engine power levels give optima 
 count = count_named("--log-every", LOG_EVERY)
 min_on_off = {name: nonnegative(name, MIN_ON_OFF_S, "s", "an hour at most") for name in ("--min-on", "--min-off")}
 start_cost = nonnegative("--start-cost", START_COST_KG, "kg", "a start burns about 5 g")
+# the cost objective's wear weight: 0 (the wear free) to 1000 times the battery's price (beyond, the fuel is
+# a rounding error of the objective and the plans stop moving); a front of at most 12 weights (each is a
+# solve and a replay)
+WEAR_WEIGHT = (0.0, 1000.0)
+WEAR_FRONT_POINTS = 12
+wear_weight = nonnegative("--wear-weight", WEAR_WEIGHT, "", "0: the wear free, 1: the battery at its price")
+
+
+def wear_front(text):
+    """argparse type of --wear-front: comma-separated wear weights (``WEAR_WEIGHT``), 1 to
+    ``WEAR_FRONT_POINTS`` of them, no two equal."""
+    parse = nonnegative("--wear-front", WEAR_WEIGHT, "", "0: the wear free, 1: the battery at its price")
+    weights = [parse(t.strip()) for t in text.split(",") if t.strip()]
+    if not 1 <= len(weights) <= WEAR_FRONT_POINTS or len(set(weights)) != len(weights):
+        raise argparse.ArgumentTypeError(f"--wear-front must be 1 to {WEAR_FRONT_POINTS} different weights separated "
+                                         f"by commas, got {text!r}")
+    return weights
 
 
 def horizon(text):

@@ -3,7 +3,13 @@ from __future__ import annotations
 
 import sys
 
-from ems.commands.arguments import RunError, SolverError, UsageError
+from ems.commands.arguments import (
+    ECONOMICS,
+    RunError,
+    SolverError,
+    UsageError,
+    economics_file,
+)
 from ems.outputs import check_out
 from sim.cases.errors import CaseError
 from sim.limits import SizeError
@@ -12,9 +18,11 @@ from sim.limits import SizeError
 # is refused, not ignored
 _METHOD_OPTIONS = {"soc_end": ("nlp", "dp"), "soc_points": ("nlp", "dp"), "levels": ("nlp", "dp"),
                    "no_grid_tolerance": ("dp",), "min_on": ("nlp",), "min_off": ("nlp",),
-                   "start_cost": ("nlp", "dp"), "dt": ("nlp", "dp")}
+                   "start_cost": ("nlp", "dp"), "dt": ("nlp", "dp"), "objective": ("nlp", "dp"),
+                   "wear_weight": ("nlp", "dp"), "wear_front": ("nlp", "dp"), "economics": ("nlp", "dp")}
 _DEFAULTS = {"dt": 1.0, "soc_end": None, "soc_points": 601, "levels": 51, "no_grid_tolerance": False, "min_on": 0.0,
-             "min_off": 0.0, "start_cost": None}
+             "min_off": 0.0, "start_cost": None, "objective": "fuel", "wear_weight": 1.0, "wear_front": None,
+             "economics": ECONOMICS}
 PLANT_DT_S = 0.1  # the step the plans are replayed at (``ems.optimal.optimize``, ``ems.optimal.demand``)
 
 
@@ -30,6 +38,12 @@ def check_method_options(args):
         steps_per_interval(args.dt, PLANT_DT_S)
     except ValueError:
         raise UsageError(f"--dt: {args.dt:g} s must be a whole multiple of the plant step {PLANT_DT_S:g} s") from None
+    for flag, dest in (("--wear-weight", "wear_weight"), ("--wear-front", "wear_front")):
+        if args.objective != "cost" and getattr(args, dest) != _DEFAULTS[dest]:
+            raise UsageError(f"{flag}: only with --objective cost (the fuel objective prices no wear), "
+                             f"got {getattr(args, dest)!r}")
+    if args.wear_front is not None and args.wear_weight != _DEFAULTS["wear_weight"]:
+        raise UsageError("--wear-weight: --wear-front gives the weights; give one or the other")
 
 
 def check_soc_end(args, vehicle):
@@ -82,11 +96,15 @@ def cmd_optimize(args):
     duty = load_duty(args.duty)
     if args.out:       # dp and bound write nothing, but a wrong --out is still wrong input: said before the work
         check_out(args.out)
+    if args.method != "bound":
+        args.econ = _economics(args, vehicle)
+    if args.wear_front is not None:
+        return _cmd_wear_front(args, vehicle, duty)
     if args.method != "nlp":
         return _cmd_dp_or_bound(args, vehicle, duty)
     best = planned(vehicle, duty, dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost,
                    min_on_s=args.min_on, min_off_s=args.min_off, soc_points=args.soc_points, levels=args.levels,
-                   rules=True)
+                   rules=True, objective=args.objective, wear_weight=args.wear_weight, economics=args.econ)
     checked_replay(best.replay)
     report = best.to_dict()
     if args.out:
@@ -96,6 +114,66 @@ def cmd_optimize(args):
     else:
         _print_plan(args, vehicle, duty, best.plan, report)
     return 0 if report["replay_completed"] else 1
+
+
+def _economics(args, vehicle):
+    """--economics loaded (a bad file is one line now, before any solve); the cost objective's needs checked."""
+    from ems.optimal.objective import objective
+    from sim.cases.economics import load_economics
+    econ = load_economics(economics_file(args.economics))
+    try:
+        objective(args.objective, vehicle, econ, args.wear_weight)
+    except ValueError as exc:
+        raise UsageError(f"--objective {args.objective}: {exc}") from None
+    return econ
+
+
+def _cmd_wear_front(args, vehicle, duty):
+    """--wear-front: the fuel optimum and the cost optimum at each weight, replayed (``ems.studies.wear_front``)."""
+    from ems import api
+    from ems.optimal.dp import DpError
+    from ems.optimal.nlp import NlpError
+    from ems.studies.reproduce import dumps
+    kw = dict(dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost, soc_points=args.soc_points,
+              levels=args.levels)
+    if args.method == "nlp":
+        kw.update(min_on_s=args.min_on, min_off_s=args.min_off)
+    else:
+        kw.update(grid_tolerance=not args.no_grid_tolerance)
+    try:
+        front = api.wear_front(vehicle, duty, args.wear_front, args.method, economics=args.econ, **kw)
+    except (NlpError, DpError) as exc:
+        raise SolverError(str(exc)) from None
+    report = front.to_dict()
+    if args.out:
+        report["figures"] = [str(p) for p in front.write(args.out)]
+    if args.json:
+        print(dumps(report))
+        return 0
+    w = sys.stdout.write
+    w(f"{vehicle.name} on {duty.name}: fuel against battery wear ({args.method}, wear proxy scaled by "
+      f"{report['wear_proxy_scale']:.3f} from the fuel optimum's replay)\n")
+    w(f"  {'point':<14s} {'fuel kg':>8s} {'cost EUR':>9s} {'wear ppm':>9s} {'life y':>7s} {'kWh moved':>9s} starts\n")
+    for r in front.rows:
+        w(f"  {r['label']:<14s} {r['replay_fuel_soc_corrected_kg']:8.3f} {r['cost_per_shift_eur']:9.3f} "
+          f"{1e6 * r['battery_cycle_wear_share']:9.3f} {r['battery_life_years']:7.2f} {r['battery_throughput_kWh']:9.1f} "
+          f"{r['engine_starts']:6d}{'  dominated' if r['dominated'] else ''}\n")
+    w("  (replayed at the plant step: fuel at the start SOC, cycle wear by the rainflow count, life with calendar ageing)\n")
+    if args.out:
+        w(f"  wrote {', '.join(report['figures'])}\n")
+    return 0
+
+
+def _cost_text(report) -> str:
+    """The cost objective's figures as one line (empty for the fuel objective)."""
+    if report.get("objective") != "cost":
+        return ""
+    f = report.get("fuel_optimum") or {}
+    than = "" if not f else (f" (the fuel optimum's {f['cost_per_shift_eur']:.3f} EUR, battery life "
+                             f"{f['battery_life_years']:.2f} years; saving {report['cost_saving_per_shift_eur']:+.3f} EUR)")
+    return (f"cost optimum at wear weight {report['wear_weight']:g} (proxy scale {report['wear_proxy_scale']:.3f}): "
+            f"replayed {report['cost_per_shift_eur']:.3f} EUR a shift, battery life {report['battery_life_years']:.2f} "
+            f"years{than}")
 
 
 def _print_plan(args, vehicle, duty, plan, report):
@@ -112,6 +190,8 @@ def _print_plan(args, vehicle, duty, plan, report):
       f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")
     for name, r in report["rules"].items():
         w(f"  against {name:<18s}: {r['fuel_kg']:.3f} kg, saving {r['saving_pct']:.1f} %\n")
+    if _cost_text(report):
+        w(f"  {_cost_text(report)}\n")
     for warning in report["warnings"]:
         w(f"  WARNING             : {warning}\n")
     if args.out:
@@ -131,9 +211,12 @@ def _cmd_dp_or_bound(args, vehicle, duty):
         text = f"lower bound {b.fuel_kg:.3f} kg ({b.bound.status}, {b.bound.solve_s:.1f} s)"
     else:
         best = planned(vehicle, duty, "dp", dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost,
-                       soc_points=args.soc_points, levels=args.levels, grid_tolerance=not args.no_grid_tolerance)
+                       soc_points=args.soc_points, levels=args.levels, grid_tolerance=not args.no_grid_tolerance,
+                       objective=args.objective, wear_weight=args.wear_weight, economics=args.econ)
         checked_replay(best.replay)
         report, text = best.to_dict(), _dp_text(best)
+        if _cost_text(report):
+            text += "\n  " + _cost_text(report)
     print(dumps(report) if args.json else f"{vehicle.name} on {duty.name}: {text}")
     if not args.json:
         for warning in report.get("warnings", []):

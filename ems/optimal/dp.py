@@ -21,6 +21,10 @@ backend, ``sim.backend.on``):
   what the simulator's start (starter, ramp, spin-up) burns beyond the same DC energy at the best point
   (``ems.optimal.start_cost.start_cost_kg``, calibrated on the simulator's generator-set stage; about 5 g
   for the C15), so that the DP does not plan starts its replay pays for; ``start_cost_kg`` overrides it;
+* the objective (``DpOptions.objective``, ``ems.optimal.objective``): the fuel, or with the cost objective
+  the fuel plus the engine's maintenance per second on and the battery's weighted cycle wear of each
+  transition (its proxy at the transition's SOC rate), all in kilograms of fuel; ``objective_kg`` is the
+  plan's figure of it (its ``fuel_kg`` stays the fuel);
 * terminal: the SOC must end within one grid step of the start value (or of ``soc_end``);
   ``fuel_soc_corrected_kg`` adds the simulator's recharge of the difference to the start SOC
   (``ems.optimal.recharge.at_soc``), for comparisons at the same end SOC.
@@ -56,6 +60,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ems.optimal.demand import Demand, aux_on_W, engine_aux_W
+from ems.optimal.objective import FUEL, Objective, split_cost_kg
 from ems.optimal.start_cost import start_cost_kg
 from sim import xp_numpy
 from sim.backend import on
@@ -83,6 +88,7 @@ class DpOptions:
     tolerance_rel: float = 0.003         # refine until two grids' figures differ by at most this share
     max_soc_points: int = 2401           # the finest grid the refinement may reach (time doubles per step)
     soc_end: float | None = None         # terminal SOC (within one grid step); None: the start SOC
+    objective: Objective = FUEL          # what the plan minimises (``ems.optimal.objective``)
 
 
 @dataclass
@@ -107,6 +113,7 @@ class DpPlan:
     p_max_W: float
     demand: Demand
     grid_tolerance_kg: float | None = None  # |fuel at the start SOC, this grid - the one before| (None: skipped)
+    objective_kg: float | None = None  # the objective's figure (``ems.optimal.objective``), kg of fuel
 
     @property
     def steps(self) -> int:
@@ -184,7 +191,7 @@ def _solve_on_grid(vehicle, demand: Demand, opts: DpOptions) -> DpPlan:
                   fuel_soc_corrected_kg=fuel + at_soc(vehicle, soc[-1], engine_on=bool(engine_on[-1])).kg,
                   starts=starts, start_cost_kg=bellman.start, solve_s=time.perf_counter() - t0,
                   grid={"soc_points": opts.soc_points, "levels": opts.levels}, p_max_W=float(p_c[-1]),
-                  demand=demand)
+                  demand=demand, objective_kg=fuel + split_cost_kg(opts.objective, soc, engine_on, dt))
 
 
 class _AuxOfControls:
@@ -216,13 +223,24 @@ class _Bellman:
         self.start = start_cost_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
         self.step = self.grid[1] - self.grid[0]
         self.soc0 = self.bat.soc_initial
+        self.objective = opts.objective
         self.soc_end = self.soc0 if opts.soc_end is None else opts.soc_end
         if not self.bat.soc_min <= self.soc_end <= self.bat.soc_max:
             raise DpError("input", f"terminal SOC {self.soc_end:g} outside the battery's window "
                                    f"[{self.bat.soc_min:g}, {self.bat.soc_max:g}]")
 
+    def split_cost_kg(self, soc, soc_next, engine_on):
+        """What the objective prices beyond the fuel (``ems.optimal.objective``) for intervals from ``soc`` to
+        ``soc_next`` with the engine ``engine_on`` (arrays that broadcast), in kg of fuel; None for the fuel
+        objective."""
+        obj = self.objective
+        if not obj.prices_split:
+            return None
+        return obj.wear_kg(soc, soc_next, self.dt, xp_numpy) + obj.engine_kg_per_s * self.dt * engine_on
+
     def transition(self, k, soc, pdis, pch):
-        """Next SOC [len(soc), C] for every control at the SOCs ``soc``, and whether it is feasible."""
+        """Next SOC [len(soc), C] for every control at the SOCs ``soc``, whether it is feasible, and what the
+        objective prices beyond the fuel (``split_cost_kg``; None for the fuel objective)."""
         bat = self.bat
         pb = battery_power_W(self.demand.p_trac_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
         pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
@@ -230,26 +248,31 @@ class _Bellman:
         s = soc[:, None]   # broadcast against the controls: the SOC's own terms once per SOC
         nxt = self.soc_after(s, self.current(pb, s, bat), self.dt, bat)
         ok &= (nxt >= self.grid[0] - 1e-12) & (nxt <= self.grid[-1] + 1e-12)
-        return nxt, ok
+        return nxt, ok, self.split_cost_kg(s, nxt, self.on_c[None, :])
 
-    def _next_costs(self, nxt, ok, j_next):
+    def _next_costs(self, nxt, ok, split, j_next):
         """Interpolated cost-to-go of the next SOCs (engine off: control 0; on: the others), the interval's fuel
-        added, ``INFEASIBLE_KG`` where infeasible: ([len, 1], [len, C - 1])."""
+        (and ``split``, the objective's other costs) added, ``INFEASIBLE_KG`` where infeasible:
+        ([len, 1], [len, C - 1])."""
         grid = self.grid
-        cost_off = np.where(ok[:, :1], np.interp(nxt[:, :1], grid, j_next[0]), INFEASIBLE_KG)
-        cost_on = np.where(ok[:, 1:], np.interp(nxt[:, 1:], grid, j_next[1]) + self.fuel_dt[None, :], INFEASIBLE_KG)
+        next_off = np.interp(nxt[:, :1], grid, j_next[0])
+        next_on = np.interp(nxt[:, 1:], grid, j_next[1]) + self.fuel_dt[None, :]
+        if split is not None:
+            next_off, next_on = next_off + split[:, :1], next_on + split[:, 1:]
+        cost_off = np.where(ok[:, :1], next_off, INFEASIBLE_KG)
+        cost_on = np.where(ok[:, 1:], next_on, INFEASIBLE_KG)
         return cost_off, cost_on
 
-    def lookahead(self, nxt, ok, j_next):
+    def lookahead(self, nxt, ok, split, j_next):
         """Interval cost + interpolated cost-to-go for previous engine state off / on: [2, len, C]."""
-        cost_off, cost_on = self._next_costs(nxt, ok, j_next)
+        cost_off, cost_on = self._next_costs(nxt, ok, split, j_next)
         return np.stack([np.concatenate([cost_off, cost_on + self.start], axis=1),
                          np.concatenate([cost_off, cost_on], axis=1)])
 
-    def cost_to_go(self, nxt, ok, j_next):
+    def cost_to_go(self, nxt, ok, split, j_next):
         """The recursion's step: cost-to-go [2, len] for previous engine state off / on; the minimum of
         ``lookahead`` without building its array (a start costs the same at every on-level)."""
-        cost_off, cost_on = self._next_costs(nxt, ok, j_next)
+        cost_off, cost_on = self._next_costs(nxt, ok, split, j_next)
         best_on = cost_on.min(axis=1)
         j = np.stack([np.minimum(cost_off[:, 0], best_on + self.start), np.minimum(cost_off[:, 0], best_on)])
         return np.minimum(j, INFEASIBLE_KG)
@@ -276,8 +299,8 @@ class _Bellman:
         state = 0  # engine off before the first interval
         for k in range(n):
             pdis, pch = self.limits(np.array([soc[k]]), self.dt, self.bat)
-            nxt, ok = self.transition(k, np.array([soc[k]]), pdis, pch)
-            total = self.lookahead(nxt, ok, costs[k + 1])[state, 0]
+            nxt, ok, split = self.transition(k, np.array([soc[k]]), pdis, pch)
+            total = self.lookahead(nxt, ok, split, costs[k + 1])[state, 0]
             c = int(np.argmin(total))
             if total[c] >= 0.5 * INFEASIBLE_KG:
                 raise DpError("infeasible", f"no control keeps the duty feasible at t = {demand.t_s[k]:.0f} s "

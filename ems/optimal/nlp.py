@@ -44,6 +44,7 @@ import numpy as np
 from ems.optimal.demand import Demand
 from ems.optimal.dp import DpError, DpOptions
 from ems.optimal.dp import solve as dp_solve
+from ems.optimal.objective import FUEL, Objective, split_cost_kg
 from ems.optimal.seed import (
     coarsened,
     engine_sequence,
@@ -72,6 +73,7 @@ class NlpOptions:
     seed_dt_s: float = 2.0           # the DP's interval for the sequence (a whole multiple of the demand's; see above)
     sim_dt_s: float = 0.1            # the replay's simulator step, for the ramp's first interval
     ipopt: tuple = ()                # further IPOPT options as (name, value) pairs, e.g. (("print_level", 5),)
+    objective: Objective = FUEL      # what the plan minimises, DP and NLP alike (``ems.optimal.objective``)
 
 
 @dataclass
@@ -98,6 +100,7 @@ class Plan:
     start_cost_kg: float = 0.0       # fuel per start in ``fuel_kg``
     dp_fuel_kg: float | None = None  # the DP's own figure for the same duty (its model, its start cost)
     seed_plan: object = None         # the DP's plan (``ems.optimal.dp.DpPlan``) that gave the sequence
+    objective_kg: float | None = None  # the objective's figure (``ems.optimal.objective``), kg of fuel
 
     @property
     def steps(self) -> int:
@@ -130,7 +133,7 @@ def optimize(vehicle, demand: Demand, opts: NlpOptions | None = None, *, seed=No
 def _dp_seed(vehicle, demand, opts):
     """The DP's plan at the NLP's terminal SOC and start cost, solved on intervals of about ``opts.seed_dt_s``
     and repeated on the demand's own; no plan is an ``NlpError`` with the DP's status."""
-    dp_opts = replace(opts.dp, soc_end=opts.soc_end,
+    dp_opts = replace(opts.dp, soc_end=opts.soc_end, objective=opts.objective,
                       start_cost_kg=opts.start_cost_kg if opts.start_cost_kg is not None else opts.dp.start_cost_kg)
     m = max(1, int(round(opts.seed_dt_s / demand.dt_s)))
     try:
@@ -142,7 +145,7 @@ def _dp_seed(vehicle, demand, opts):
 def _seeded(prob, vehicle, demand, opts, dp_plan) -> Plan:
     """Sequence, bounds and warm start from ``dp_plan``, one solve, the plan (or the DP's on failure)."""
     dt = demand.dt_s
-    on = engine_sequence(vehicle, dp_plan, prob.first_W, prob.up_W, opts.min_on_s, opts.min_off_s)
+    on = engine_sequence(vehicle, dp_plan, prob.first_W, prob.up_W, opts.min_on_s, opts.min_off_s, prob.q_max_W)
     reach = prob.reach_W(on)
     q_lb = running_lower_bounds_W(dp_plan, on, reach, prob.f.p_convex_W) / P_SCALE_W
     x0 = prob.pack(warm_powers_W(dp_plan, on, reach), dp_plan.p_res_W, dp_plan.soc)
@@ -167,11 +170,13 @@ def _seeded(prob, vehicle, demand, opts, dp_plan) -> Plan:
     starts = int(np.sum(np.diff(np.r_[0.0, on]) > 0.5))
     fuel = float(np.sum(true_rate) * dt) + starts * per_start
     info.update(fuel_kg=fuel, starts=starts)
+    objective_kg = fuel + split_cost_kg(opts.objective, soc, on, dt)
     return Plan(dt_s=dt, t_s=demand.t_s, on=on, p_gen_W=p_gen * on, p_batt_W=p_batt, p_res_W=p_res, p_aux_W=p_aux,
                 soc=soc, fuel_kgps=true_rate, fuel_kg=fuel, fuel_relaxed_kg=None, status=info["status"],
                 iterations=info["iterations"], solve_s=dp_plan.solve_s + info["solve_s"], build_s=prob.build_s,
                 p_max_W=prob.p_max, stages=stages, demand=demand, start_cost_kg=per_start, dp_fuel_kg=dp_plan.fuel_kg,
-                seed_plan=dp_plan)
+                seed_plan=dp_plan, objective_kg=objective_kg)
+
 
 
 def _fallback(prob, dp_plan, status, stages) -> Plan:
@@ -182,4 +187,4 @@ def _fallback(prob, dp_plan, status, stages) -> Plan:
                 fuel_kg=dp_plan.fuel_kg, fuel_relaxed_kg=None, status=f"dp-fallback: {status}",
                 iterations=ipopt["iterations"], solve_s=dp_plan.solve_s + ipopt["solve_s"], build_s=prob.build_s,
                 p_max_W=dp_plan.p_max_W, stages=stages, demand=dp_plan.demand, start_cost_kg=dp_plan.start_cost_kg,
-                dp_fuel_kg=dp_plan.fuel_kg, seed_plan=dp_plan)
+                dp_fuel_kg=dp_plan.fuel_kg, seed_plan=dp_plan, objective_kg=dp_plan.objective_kg)

@@ -29,6 +29,9 @@ The equations are the simulator's, through the CasADi backend (``ems.optimal.cas
   aux through a straight line of mechanical against DC power; the unserved demand priced at 10 kg of fuel
   per kWh (50 times its cost), so that IPOPT's problem stays feasible where engine and battery fall short
   and the shortfall shows;
+* with the cost objective (``opts.objective``, ``ems.optimal.objective``) the battery's weighted cycle wear
+  through its convex, smooth proxy at each interval's SOC rate, in kilograms of fuel (the engine's
+  maintenance is fixed with the sequence, so it is not a decision here);
 * a tie-breaking term ``REG sum(P_k^2)`` (100 kW units) selects among the placements of the engine's energy
   that cost the same to within the battery's small losses; it moves the fuel by about 0.01 % and cuts
   IPOPT's iterations several-fold.
@@ -48,6 +51,7 @@ import numpy as np
 from ems.optimal.casadi_plant import plant_functions
 from ems.optimal.demand import Demand
 from ems.optimal.jit import CompiledNlp, compiler_available
+from ems.optimal.objective import FUEL, NLP_SMOOTH_PER_H
 from ems.optimal.start_cost import first_interval_cap_W
 from sim import xp_casadi
 from sim.backend import on
@@ -137,6 +141,9 @@ class SplitProblem:
                        (p - p_prev) / P_SCALE_W)
         x = ca.vertcat(q, r, z, e)
         obj = F_SCALE * (ca.sum1(fuel) + UNSERVED_KG_PER_J * P_SCALE_W * ca.sum1(e)) * dt + REG * ca.sumsqr(q)
+        priced = getattr(self.opts, "objective", FUEL)
+        if priced.wear_kg_per_share > 0.0:
+            obj += F_SCALE * ca.sum1(priced.wear_kg(soc[:n], soc[1:], dt, xp_casadi, NLP_SMOOTH_PER_H))
         self.outputs = ca.Function("outputs", [x, u], [p, p_batt, r * P_SCALE_W, p_aux, soc, ca.sum1(fuel) * dt,
                                                        e * P_SCALE_W])
         return {"x": x, "p": u, "f": obj, "g": g}

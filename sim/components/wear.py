@@ -41,7 +41,7 @@ from sim import xp_numba as xp
 from sim.backend import equation
 from sim.units import S_PER_H, S_PER_YEAR
 
-SMOOTH_PER_H = 1e-3                  # the proxy's smoothing of |C| and of the excess rate [1/h]: 0.001 C
+SMOOTH_PER_H = 1e-3                  # the proxy's default smoothing of |C| and of the excess rate [1/h]: 0.001 C
 
 
 def cycles_to_end_of_life(dod, p):
@@ -130,11 +130,12 @@ def life_years(cycle_share_per_run, runs_per_year, p):
 
 
 @equation
-def wear_rate_proxy_per_s(p_stored_W, capacity_J, p):
+def wear_rate_proxy_per_s(p_stored_W, capacity_J, p, smooth_per_h):
     """A convex, differentiable stand-in for the cycle wear [share of the life per second] at the stored power
     ``p_stored_W`` [W] (either sign) of a battery of ``capacity_J`` [J]: the wear of the energy moved at
     depth 1, ``|C| / (2 N_ref) (1 + s max(|C| - C_ref, 0))`` per hour, with ``|C|`` and the max smoothed
-    over ``SMOOTH_PER_H``. Per stored kWh it is the rainflow figure of full cycles; shallower cycles wear
+    over ``smooth_per_h`` [1/h] (``sqrt(x^2 + e^2) - e``: below ``|C|`` by at most ``e``; ``SMOOTH_PER_H``
+    where nothing needs it smoother, a gradient solver a larger one, its curvature at 0 being ``1 / e``). Per stored kWh it is the rainflow figure of full cycles; shallower cycles wear
     less than it by ``d^(k-1)`` (``k`` > 1), which an optimiser using it does not see (the rainflow count
     of its replay does). Convex: both factors are convex, non-negative and non-decreasing in ``|C|``.
 
@@ -145,11 +146,11 @@ def wear_rate_proxy_per_s(p_stored_W, capacity_J, p):
 
     >>> p = P(cycles_to_eol=20000.0, c_rate_ref_per_h=1.0, c_rate_slope_h=0.16)
     >>> c_J = 3.6e9                                               # a 1000 kWh battery
-    >>> round(wear_rate_proxy_per_s(c_J / 3600.0, c_J, p) * 3600.0, 7), round(wear_rate_proxy_per_s(-5 * c_J / 3600.0, c_J, p) * 3600.0, 6)
+    >>> round(wear_rate_proxy_per_s(c_J / 3600.0, c_J, p, SMOOTH_PER_H) * 3600.0, 7), round(wear_rate_proxy_per_s(-5 * c_J / 3600.0, c_J, p, SMOOTH_PER_H) * 3600.0, 6)
     (2.5e-05, 0.000205)
     """
     c = p_stored_W / capacity_J * S_PER_H
-    c_abs = xp.sqrt(c * c + SMOOTH_PER_H * SMOOTH_PER_H) - SMOOTH_PER_H
+    c_abs = xp.sqrt(c * c + smooth_per_h * smooth_per_h) - smooth_per_h
     x = c_abs - p.c_rate_ref_per_h
-    excess = 0.5 * (x + xp.sqrt(x * x + SMOOTH_PER_H * SMOOTH_PER_H))
+    excess = 0.5 * (x + xp.sqrt(x * x + smooth_per_h * smooth_per_h))
     return c_abs / (2.0 * p.cycles_to_eol * S_PER_H) * (1.0 + p.c_rate_slope_h * excess)
