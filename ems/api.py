@@ -304,7 +304,7 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
              start_cost_kg: float | None = None, min_on_s: float = 0.0, min_off_s: float = 0.0,
              soc_points: int = 601, levels: int = 51, grid_tolerance: bool = True, rules: bool = False,
              sim_dt_s: float = PLANT_DT_S, log_every: int = 1, objective: str = "fuel", wear_weight: float = 1.0,
-             wear_scale: float | None = None, economics="default") -> Optimum:
+             wear_scale: float | None = None, depot_charge: bool = False, economics="default") -> Optimum:
     """The optimal engine/battery split of a duty known in advance, replayed in the simulator
     (``ems optimize``).
 
@@ -352,6 +352,11 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
     wear_scale : float, optional
         cost: the wear proxy's scale [-] (``ems.optimal.objective``); None: calibrated on the fuel optimum
         of the same duty and method, solved and replayed first (its figures under ``fuel_optimum``).
+    depot_charge : bool
+        The shift ends at a depot whose charger (``economics``' ``[depot]``) brings the battery back to its start
+        SOC from the grid (``ems.depot``): the plan may end anywhere down to the window's bottom, the grid's
+        energy priced at the electricity's price with its CO2 for the cost objective and free for the fuel
+        objective (``ems.optimal.objective.DepotTerminal``); the replay is priced with its depot charge.
     economics : str or pathlib.Path or sim.cases.economics.Economics or None
         The prices of the cost objective and of the replay's cost keys ("default": the shipped
         ``cases/economics/cz_2024.toml``; None: no cost keys, and only the fuel objective).
@@ -382,24 +387,30 @@ def optimize(vehicle, duty, method: str = "nlp", *, dt_s: float = 1.0, soc_end: 
         raise ValueError(f"method must be 'nlp' or 'dp' (the bound: lower_bound()), got {method!r}")
     _need_battery(vehicle, "there is no engine/battery split to optimise")
     _check_soc_end(vehicle, soc_end)
+    from ems.optimal.objective import depot_terminal
     econ = None if economics is None else _economics(economics)
-    make_objective(objective, vehicle, econ, wear_weight, wear_scale or 1.0)   # a wrong input said before any solve
+    priced = make_objective(objective, vehicle, econ, wear_weight, wear_scale or 1.0)   # a wrong input: said now
+    if depot_charge and soc_end is not None:
+        raise ValueError("depot_charge: the plan chooses its end SOC (the depot charges it back); give no soc_end")
+    depot = (lambda obj: depot_terminal(vehicle, econ, obj)) if depot_charge else (lambda obj: None)
+    depot(priced)                                            # no [depot] in the economics file: said now
     solve = _nlp_optimum if method == "nlp" else _dp_optimum
     kw = dict(dt_s=dt_s, soc_end=soc_end, start_cost_kg=start_cost_kg, min_on_s=min_on_s, min_off_s=min_off_s,
               soc_points=soc_points, levels=levels, grid_tolerance=grid_tolerance, sim_dt_s=sim_dt_s)
     fuel_best = None
     if objective == "cost" and wear_scale is None:
-        fuel_best = solve(vehicle, duty, rules=False, log_every=log_every, priced=make_objective("fuel", vehicle),
+        fuel = make_objective("fuel", vehicle)
+        fuel_best = solve(vehicle, duty, rules=False, log_every=log_every, priced=fuel, depot=depot(fuel),
                           **kw).with_economics(econ)
         wear_scale = fuel_best.calibrated_wear_scale()
-    priced = make_objective(objective, vehicle, econ, wear_weight, wear_scale or 1.0)
-    best = solve(vehicle, duty, rules=rules, log_every=log_every, priced=priced, **kw)
+        priced = make_objective(objective, vehicle, econ, wear_weight, wear_scale)
+    best = solve(vehicle, duty, rules=rules, log_every=log_every, priced=priced, depot=depot(priced), **kw)
     best = best if econ is None else best.with_economics(econ)
     return best if fuel_best is None else best.against(fuel_best)
 
 
 def _nlp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, min_on_s, min_off_s, soc_points, levels,
-                 grid_tolerance, rules, sim_dt_s, log_every, priced) -> Optimum:
+                 grid_tolerance, rules, sim_dt_s, log_every, priced, depot) -> Optimum:
     """``optimize``'s NLP: plan, replay and report."""
     from ems.checks import replay_warning
     from ems.optimal.dp import DpOptions
@@ -407,7 +418,8 @@ def _nlp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, min_on_s, min_o
     from ems.optimal.optimize import compare_with_rules, plan_and_replay
     from ems.optimal.recharge import at_soc
     opts = NlpOptions(soc_end=soc_end, start_cost_kg=start_cost_kg, min_on_s=min_on_s, min_off_s=min_off_s,
-                      dp=DpOptions(soc_points=soc_points, levels=levels, grid_tolerance=False), objective=priced)
+                      dp=DpOptions(soc_points=soc_points, levels=levels, grid_tolerance=False), objective=priced,
+                      depot=depot)
     plan, result, report = plan_and_replay(vehicle, duty, dt_s=dt_s, sim_dt_s=sim_dt_s, opts=opts,
                                            log_every=log_every)
     warning = replay_warning(plan.fuel_kg, report.get("replay_error_start_soc_pct"))
@@ -416,14 +428,14 @@ def _nlp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, min_on_s, min_o
     if rules:
         report["rules"] = compare_with_rules(vehicle, duty, plan.fuel_kg, sim_dt_s=sim_dt_s)
     report.update({"vehicle": vehicle.name, "duty": duty.name, "method": "nlp"})
-    report.update(_objective_keys(priced, plan, vehicle))
-    at_start = plan.fuel_kg + at_soc(vehicle, float(plan.soc[-1]), engine_on=bool(plan.on[-1] > 0.5),
-                                     dt_s=sim_dt_s).kg
+    report.update(_objective_keys(priced, plan, vehicle, depot))
+    at_start = plan.fuel_kg if depot is not None else plan.fuel_kg + at_soc(
+        vehicle, float(plan.soc[-1]), engine_on=bool(plan.on[-1] > 0.5), dt_s=sim_dt_s).kg
     return Optimum("nlp", plan, replay, report, at_start)
 
 
 def _dp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, soc_points, levels, grid_tolerance, sim_dt_s,
-                log_every, priced, **_nlp_only) -> Optimum:
+                log_every, priced, depot, **_nlp_only) -> Optimum:
     """``optimize``'s DP: plan, replay and report."""
     from ems.checks import replay_warning
     from ems.optimal.demand import reference_demand
@@ -432,9 +444,10 @@ def _dp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, soc_points, leve
     from sim.simulator import simulate as run
     demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s)
     plan = solve(vehicle, demand, DpOptions(soc_points=soc_points, levels=levels, start_cost_kg=start_cost_kg,
-                                             soc_end=soc_end, grid_tolerance=grid_tolerance, objective=priced))
-    result = run(vehicle, duty, PlanFollower.from_plan(plan, vehicle, name="dp"), dt_s=sim_dt_s,
-                 log_every=log_every)
+                                             soc_end=soc_end, grid_tolerance=grid_tolerance, objective=priced,
+                                             depot=depot))
+    follower = PlanFollower.from_plan(plan, vehicle, name="dp", depot_charge=float(depot is not None))
+    result = run(vehicle, duty, follower, dt_s=sim_dt_s, log_every=log_every)
     rep = replay_report(plan, result)
     warning = replay_warning(plan.fuel_soc_corrected_kg, rep["replay_error_start_soc_pct"])
     report = {"method": "dp", "fuel_kg": plan.fuel_kg, "fuel_soc_corrected_kg": plan.fuel_soc_corrected_kg,
@@ -444,17 +457,21 @@ def _dp_optimum(vehicle, duty, *, dt_s, soc_end, start_cost_kg, soc_points, leve
               "start_cost_kg": plan.start_cost_kg, "replay_error_pct": rep["replay_error_pct"],
               "replay_error_start_soc_pct": rep["replay_error_start_soc_pct"],
               "warnings": [warning] if warning else [], "vehicle": vehicle.name, "duty": duty.name}
-    report.update(_objective_keys(priced, plan, vehicle))
+    report.update(_objective_keys(priced, plan, vehicle, depot))
     return Optimum("dp", plan, Run(result, warnings=report["warnings"]), report, plan.fuel_soc_corrected_kg)
 
 
-def _objective_keys(priced, plan, vehicle) -> dict:
-    """What the plan minimised (``ems.optimal.objective``), its figure [kg of fuel] and the cycle wear its SOC
-    path has by the optimisers' proxy (the replay's rainflow figure is ``battery_cycle_wear_share``)."""
+def _objective_keys(priced, plan, vehicle, depot) -> dict:
+    """What the plan minimised (``ems.optimal.objective``), its figure [kg of fuel], the cycle wear its SOC
+    path has by the optimisers' proxy (the replay's rainflow figure is ``battery_cycle_wear_share``) and, with a
+    depot charge, the grid energy the plan leaves to the depot [kWh]."""
     from ems.optimal.objective import proxy_wear_share
     out = priced.to_dict()
     out["objective_kg"] = plan.objective_kg
     out["plan_wear_share_proxy"] = proxy_wear_share(vehicle, plan.soc, plan.dt_s)
+    out["depot_charge"] = depot is not None
+    if depot is not None:
+        out["plan_depot_grid_kWh"] = float(depot.curve.at(plan.soc[-1])) / 3.6e6
     return out
 
 

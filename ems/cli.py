@@ -121,6 +121,9 @@ def _optimize_parser(sub):
     o.add_argument("--wear-front", type=wear_front, default=None, metavar="W,W,...",
                    help="--objective cost: the fuel optimum and the cost optimum at each of these wear weights, "
                         "replayed: the trade-off between fuel and battery life (a figure with --out)")
+    o.add_argument("--depot-charge", action="store_true",
+                   help="nlp, dp: the shift ends at a depot whose charger (--economics' [depot]) charges the battery "
+                        "back from the grid: the plan chooses its end SOC")
     o.add_argument("--economics", default=ECONOMICS, metavar="FILE",
                    help=f"nlp, dp: the prices of the cost objective and of the replay's cost keys (default {ECONOMICS})")
     o.add_argument("--out", help="folder for the plan (CSV) and figures")

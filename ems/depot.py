@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 from sim import xp_numpy
 from sim.backend import on
 from sim.components import battery as bat_eq
@@ -100,3 +102,40 @@ def run_keys(result, econ) -> tuple[dict, DepotCharge]:
     keys = {"fuel_soc_corrected_kg": s["fuel_kg"], "recharge_kg": 0.0, "recharge_s": 0.0, **charge.keys(),
             "shift_energy_balance_rel": shift_balance(result, charge)["relative_residual"]}
     return keys, charge
+
+
+class GridCurve(NamedTuple):
+    """The grid energy of a depot charge back to the start SOC from every SOC of the battery's window:
+    ``grid_J[i]`` [J] from ``soc[i]`` (``grid_curve``)."""
+    soc: np.ndarray
+    grid_J: np.ndarray
+
+    def at(self, soc):
+        """The grid energy [J] of the charge from ``soc`` (an array; 0 at and above the start SOC)."""
+        return np.interp(soc, self.soc, self.grid_J, right=0.0)
+
+
+def grid_curve(battery, power_W: float, efficiency: float, dt_s: float = DT_S) -> GridCurve:
+    """``depot_charge``'s grid energy from every SOC between the window's bottom and the start SOC, from one
+    charge from the bottom: the charge from any SOC follows the same path (the charger's power and the
+    battery's equations depend on the SOC only), so the grid energy from ``s`` is the whole charge's less what
+    it drew below ``s`` (within one step of ``dt_s``: the charge from ``s`` starts at ``s``, not at a step's
+    boundary)."""
+    target = float(battery.soc_initial)
+    current = on(bat_eq.current_A, xp_numpy)
+    limits = on(bat_eq.power_limits_W, xp_numpy)
+    ocv = on(bat_eq.open_circuit_V, xp_numpy)
+    r = float(on(bat_eq.resistance_ohm, xp_numpy)(battery))
+    soc, drawn = float(battery.soc_min), 0.0
+    socs, drawns = [soc], [0.0]
+    while soc < target:
+        p = min(power_W, float(limits(soc, dt_s, battery)[1]))
+        if not p > 0.0:
+            raise ValueError(f"the battery cannot be charged at SOC {soc:.4f} (its charge limit is 0)")
+        i = float(current(-p, soc, battery))
+        step = min(dt_s, (target - soc) * battery.capacity_J / (float(ocv(soc, battery)) * -i))
+        drawn += (float(ocv(soc, battery)) - r * i) * -i * step / efficiency
+        soc = target if step < dt_s else float(on(bat_eq.soc_after, xp_numpy)(soc, i, dt_s, battery))
+        socs.append(soc)
+        drawns.append(drawn)
+    return GridCurve(np.array(socs), drawn - np.array(drawns))

@@ -269,6 +269,12 @@ class Optimum:
         replay = self.replay.with_economics(economics)
         report = dict(self._report)
         report.update(replay.costs or {})
+        if replay.depot is not None:   # the replay's depot charge and its shift balance (``ems.depot``)
+            report.update({k: v for k, v in replay.to_dict().items()
+                           if k.startswith("depot_") or k == "shift_energy_balance_rel"})
+            planned = report.get("plan_depot_grid_kWh")
+            if planned:   # the replay's grid energy against the plan's: the part of the shift the grid pays
+                report["replay_depot_grid_error_pct"] = 100.0 * (report["depot_grid_kWh"] / planned - 1.0)
         return Optimum(self.method, self.plan, replay, report, self.fuel_soc_corrected_kg)
 
     def calibrated_wear_scale(self) -> float:

@@ -170,3 +170,43 @@ def test_cli_cost_optimum_reports_the_fuel_optimum_beside_it():
     f = d["fuel_optimum"]
     assert d["cost_saving_per_shift_eur"] == pytest.approx(f["cost_per_shift_eur"] - d["cost_per_shift_eur"], abs=1e-12)
     assert d["battery_cycle_wear_share"] > 0.0 and d["battery_life_years"] > 0.0
+
+
+# ---- depot charging after the shift (ems.optimal.objective.DepotTerminal, ems.depot.grid_curve) ----------
+def test_grid_curve_is_the_depot_charge_from_every_soc(case):
+    """One charge from the window's bottom gives the grid energy from every SOC: the same as a charge started
+    there (``ems.depot.depot_charge``), to within one 1-s step's energy (150 kW x 1 s / 0.95 = 44 Wh; the charges
+    start between two of the curve's samples)."""
+    from ems.depot import depot_charge, grid_curve
+    v, e, _ = case
+    curve = grid_curve(v.battery, e.charger_W, e.charger_efficiency)
+    for soc in (v.battery.soc_min, 0.37, 0.6, 0.9, 0.949):
+        direct = depot_charge(v.battery, soc, e.charger_W, e.charger_efficiency).grid_J
+        assert float(curve.at(np.array([soc]))[0]) == pytest.approx(direct, abs=e.charger_W / e.charger_efficiency)
+    assert float(curve.at(np.array([v.battery.soc_initial + 0.01]))[0]) == 0.0
+
+
+def test_depot_charged_plan(case):
+    """With the depot charging after the shift the DP may end below its start SOC: it burns no more fuel than
+    the plan that must end at the start (its terminal set is larger), the grid energy of its end SOC is the
+    depot's charge of the replay to within the replay's SOC error, and the shift's energy balance with the
+    charge closes (``ems.depot.shift_balance``)."""
+    import ems
+    v, e, _ = case
+    duty = load_duty(DUTY)
+    kw = dict(method="dp", soc_points=601, grid_tolerance=False, economics=e)
+    plain = ems.optimize(v, duty, **kw)
+    depot = ems.optimize(v, duty, depot_charge=True, **kw)
+    r = depot.to_dict()
+    assert depot.fuel_kg <= plain.fuel_kg * (1.0 + GRID_REL)
+    assert depot.plan.soc[-1] <= v.battery.soc_initial + 1.0 / 600.0        # at most a grid step above
+    assert r["depot_charge"] and r["fuel_soc_corrected_kg"] == pytest.approx(depot.fuel_kg, rel=1e-12)
+    assert r["depot_grid_kWh"] == pytest.approx(r["plan_depot_grid_kWh"], rel=0.05)   # 5 %: the replay's SOC
+    assert r["shift_energy_balance_rel"] < 1e-9
+    assert r["electricity_cost_eur"] == pytest.approx(r["depot_grid_kWh"] * 0.18, rel=1e-9)   # 0.18 EUR/kWh
+
+
+def test_cli_depot_refuses_a_terminal_soc():
+    r = subprocess.run([sys.executable, "-m", "ems", "optimize", "--duty", DUTY, "--depot-charge", "--soc-end", "0.8"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--soc-end: with --depot-charge" in r.stderr and len(r.stderr.splitlines()) == 1

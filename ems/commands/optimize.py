@@ -19,10 +19,11 @@ from sim.limits import SizeError
 _METHOD_OPTIONS = {"soc_end": ("nlp", "dp"), "soc_points": ("nlp", "dp"), "levels": ("nlp", "dp"),
                    "no_grid_tolerance": ("dp",), "min_on": ("nlp",), "min_off": ("nlp",),
                    "start_cost": ("nlp", "dp"), "dt": ("nlp", "dp"), "objective": ("nlp", "dp"),
-                   "wear_weight": ("nlp", "dp"), "wear_front": ("nlp", "dp"), "economics": ("nlp", "dp")}
+                   "wear_weight": ("nlp", "dp"), "wear_front": ("nlp", "dp"), "economics": ("nlp", "dp"),
+                   "depot_charge": ("nlp", "dp")}
 _DEFAULTS = {"dt": 1.0, "soc_end": None, "soc_points": 601, "levels": 51, "no_grid_tolerance": False, "min_on": 0.0,
              "min_off": 0.0, "start_cost": None, "objective": "fuel", "wear_weight": 1.0, "wear_front": None,
-             "economics": ECONOMICS}
+             "economics": ECONOMICS, "depot_charge": False}
 PLANT_DT_S = 0.1  # the step the plans are replayed at (``ems.optimal.optimize``, ``ems.optimal.demand``)
 
 
@@ -44,6 +45,9 @@ def check_method_options(args):
                              f"got {getattr(args, dest)!r}")
     if args.wear_front is not None and args.wear_weight != _DEFAULTS["wear_weight"]:
         raise UsageError("--wear-weight: --wear-front gives the weights; give one or the other")
+    if args.depot_charge and args.soc_end is not None:
+        raise UsageError(f"--soc-end: with --depot-charge the plan chooses its end SOC (the depot charges it back), "
+                         f"got {args.soc_end:g}")
 
 
 def check_soc_end(args, vehicle):
@@ -104,7 +108,8 @@ def cmd_optimize(args):
         return _cmd_dp_or_bound(args, vehicle, duty)
     best = planned(vehicle, duty, dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost,
                    min_on_s=args.min_on, min_off_s=args.min_off, soc_points=args.soc_points, levels=args.levels,
-                   rules=True, objective=args.objective, wear_weight=args.wear_weight, economics=args.econ)
+                   rules=True, objective=args.objective, wear_weight=args.wear_weight, economics=args.econ,
+                   depot_charge=args.depot_charge)
     checked_replay(best.replay)
     report = best.to_dict()
     if args.out:
@@ -125,6 +130,9 @@ def _economics(args, vehicle):
         objective(args.objective, vehicle, econ, args.wear_weight)
     except ValueError as exc:
         raise UsageError(f"--objective {args.objective}: {exc}") from None
+    if args.depot_charge and econ.charger_W is None:
+        raise UsageError(f"--depot-charge: the economics file {econ.path} has no [depot] table (charger_kW, "
+                         f"charger_efficiency)")
     return econ
 
 
@@ -135,7 +143,7 @@ def _cmd_wear_front(args, vehicle, duty):
     from ems.optimal.nlp import NlpError
     from ems.studies.reproduce import dumps
     kw = dict(dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost, soc_points=args.soc_points,
-              levels=args.levels)
+              levels=args.levels, depot_charge=args.depot_charge)
     if args.method == "nlp":
         kw.update(min_on_s=args.min_on, min_off_s=args.min_off)
     else:
@@ -164,6 +172,16 @@ def _cmd_wear_front(args, vehicle, duty):
     return 0
 
 
+def _depot_text(report) -> str:
+    """The replay's depot charge as one line (empty without one)."""
+    if not report.get("depot_charge") or report.get("depot_grid_kWh") is None:
+        return ""
+    err = report.get("replay_depot_grid_error_pct")
+    return (f"depot charge: {report['depot_grid_kWh']:.2f} kWh from the grid ({report['electricity_cost_eur']:.2f} EUR) "
+            f"in {report['depot_charge_s'] / 60:.1f} min{'' if err is None else f', {err:+.2f} % of the plan'}; "
+            f"the shift's balance with it: {report['shift_energy_balance_rel']:.1e}")
+
+
 def _cost_text(report) -> str:
     """The cost objective's figures as one line (empty for the fuel objective)."""
     if report.get("objective") != "cost":
@@ -190,8 +208,9 @@ def _print_plan(args, vehicle, duty, plan, report):
       f"{'' if report['replay_ok'] else '  NOT within 1 % / 1 pp: ' + report['replay_limited_by']}\n")
     for name, r in report["rules"].items():
         w(f"  against {name:<18s}: {r['fuel_kg']:.3f} kg, saving {r['saving_pct']:.1f} %\n")
-    if _cost_text(report):
-        w(f"  {_cost_text(report)}\n")
+    for line in (_depot_text(report), _cost_text(report)):
+        if line:
+            w(f"  {line}\n")
     for warning in report["warnings"]:
         w(f"  WARNING             : {warning}\n")
     if args.out:
@@ -212,11 +231,13 @@ def _cmd_dp_or_bound(args, vehicle, duty):
     else:
         best = planned(vehicle, duty, "dp", dt_s=args.dt, soc_end=args.soc_end, start_cost_kg=args.start_cost,
                        soc_points=args.soc_points, levels=args.levels, grid_tolerance=not args.no_grid_tolerance,
-                       objective=args.objective, wear_weight=args.wear_weight, economics=args.econ)
+                       objective=args.objective, wear_weight=args.wear_weight, economics=args.econ,
+                       depot_charge=args.depot_charge)
         checked_replay(best.replay)
         report, text = best.to_dict(), _dp_text(best)
-        if _cost_text(report):
-            text += "\n  " + _cost_text(report)
+        for line in (_depot_text(report), _cost_text(report)):
+            if line:
+                text += "\n  " + line
     print(dumps(report) if args.json else f"{vehicle.name} on {duty.name}: {text}")
     if not args.json:
         for warning in report.get("warnings", []):

@@ -27,7 +27,10 @@ backend, ``sim.backend.on``):
   plan's figure of it (its ``fuel_kg`` stays the fuel);
 * terminal: the SOC must end within one grid step of the start value (or of ``soc_end``);
   ``fuel_soc_corrected_kg`` adds the simulator's recharge of the difference to the start SOC
-  (``ems.optimal.recharge.at_soc``), for comparisons at the same end SOC.
+  (``ems.optimal.recharge.at_soc``), for comparisons at the same end SOC. With a depot charge
+  (``DpOptions.depot``, ``ems.optimal.objective.DepotTerminal``) it may end anywhere from the window's bottom
+  up to a grid step above the start, the depot's grid energy from there priced as the terminal cost, and
+  ``fuel_soc_corrected_kg`` is the plan's fuel (the grid makes good the rest).
 
 Grid tolerance
 --------------
@@ -60,7 +63,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ems.optimal.demand import Demand, aux_on_W, engine_aux_W
-from ems.optimal.objective import FUEL, Objective, split_cost_kg
+from ems.optimal.objective import FUEL, DepotTerminal, Objective, split_cost_kg
 from ems.optimal.start_cost import start_cost_kg
 from sim import xp_numpy
 from sim.backend import on
@@ -89,6 +92,7 @@ class DpOptions:
     max_soc_points: int = 2401           # the finest grid the refinement may reach (time doubles per step)
     soc_end: float | None = None         # terminal SOC (within one grid step); None: the start SOC
     objective: Objective = FUEL          # what the plan minimises (``ems.optimal.objective``)
+    depot: DepotTerminal | None = None   # a depot charge after the shift: any end SOC up to the start, its cost
 
 
 @dataclass
@@ -186,12 +190,14 @@ def _solve_on_grid(vehicle, demand: Demand, opts: DpOptions) -> DpPlan:
     pb = np.maximum(residual, -p_ch)       # as in ``_Bellman.transition``
     p_res = pb - residual
     fuel = float(np.sum(fuel_rate) * dt + starts * bellman.start)
+    terminal_kg = 0.0 if opts.depot is None else float(opts.depot.kg(soc[-1]))
+    at_start = fuel if opts.depot is not None else fuel + at_soc(vehicle, soc[-1], engine_on=bool(engine_on[-1])).kg
     return DpPlan(dt_s=dt, t_s=demand.t_s, on=engine_on, p_gen_W=p_gen, p_batt_W=pb, p_res_W=p_res, p_aux_W=p_aux,
                   soc=soc, fuel_kgps=fuel_rate, fuel_kg=fuel,
-                  fuel_soc_corrected_kg=fuel + at_soc(vehicle, soc[-1], engine_on=bool(engine_on[-1])).kg,
+                  fuel_soc_corrected_kg=at_start,
                   starts=starts, start_cost_kg=bellman.start, solve_s=time.perf_counter() - t0,
                   grid={"soc_points": opts.soc_points, "levels": opts.levels}, p_max_W=float(p_c[-1]),
-                  demand=demand, objective_kg=fuel + split_cost_kg(opts.objective, soc, engine_on, dt))
+                  demand=demand, objective_kg=fuel + split_cost_kg(opts.objective, soc, engine_on, dt) + terminal_kg)
 
 
 class _AuxOfControls:
@@ -223,7 +229,7 @@ class _Bellman:
         self.start = start_cost_kg(vehicle) if opts.start_cost_kg is None else opts.start_cost_kg
         self.step = self.grid[1] - self.grid[0]
         self.soc0 = self.bat.soc_initial
-        self.objective = opts.objective
+        self.objective, self.depot = opts.objective, opts.depot
         self.soc_end = self.soc0 if opts.soc_end is None else opts.soc_end
         if not self.bat.soc_min <= self.soc_end <= self.bat.soc_max:
             raise DpError("input", f"terminal SOC {self.soc_end:g} outside the battery's window "
@@ -244,7 +250,10 @@ class _Bellman:
         bat = self.bat
         pb = battery_power_W(self.demand.p_trac_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
         pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
-        ok = pb <= pdis[:, None] + 1e-6
+        # the battery must give the interval's traction peak, not only its mean (a plan without the engine
+        # would otherwise be traction-limited in its replay at the plant step)
+        peak = battery_power_W(self.demand.p_trac_max_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
+        ok = (pb <= pdis[:, None] + 1e-6) & (peak <= pdis[:, None] + 1e-6)
         s = soc[:, None]   # broadcast against the controls: the SOC's own terms once per SOC
         nxt = self.soc_after(s, self.current(pb, s, bat), self.dt, bat)
         ok &= (nxt >= self.grid[0] - 1e-12) & (nxt <= self.grid[-1] + 1e-12)
@@ -283,6 +292,9 @@ class _Bellman:
         # terminal cost: zero within one grid step of the terminal SOC
         j = np.full((2, len(grid)), INFEASIBLE_KG)
         j[:, np.abs(grid - self.soc_end) <= self.step * (1 + 1e-9)] = 0.0
+        if self.depot is not None:
+            below = grid <= self.soc_end + self.step * (1 + 1e-9)
+            j[:, below] = self.depot.kg(grid[below])
         costs = np.empty((n + 1, 2, len(grid)))
         costs[n] = j
         for k in range(n - 1, -1, -1):

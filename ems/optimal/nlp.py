@@ -15,6 +15,8 @@ Method
 2. **The sequence and the warm start** (``ems.optimal.seed``): the DP's runs, started earlier where the
    engine's ramp could not give at once what the DP's instant start gave; the powers kept above the fuel
    envelope's contact point where the DP ran above it; the DP's powers and SOC path as the initial point.
+   With a depot charge after the shift (``NlpOptions.depot``) the DP and the NLP end anywhere up to the start
+   SOC, the depot's grid energy their terminal cost (``ems.optimal.objective.DepotTerminal``).
 3. **One fixed-sequence solve** of the NLP (``ems.optimal.split_problem``, the simulator's equations through
    CasADi, IPOPT with MUMPS): continuous powers instead of the DP's levels, the exact SOC dynamics instead
    of the interpolated grid, and the engine's ramp.
@@ -44,7 +46,7 @@ import numpy as np
 from ems.optimal.demand import Demand
 from ems.optimal.dp import DpError, DpOptions
 from ems.optimal.dp import solve as dp_solve
-from ems.optimal.objective import FUEL, Objective, split_cost_kg
+from ems.optimal.objective import FUEL, DepotTerminal, Objective, split_cost_kg
 from ems.optimal.seed import (
     coarsened,
     engine_sequence,
@@ -74,6 +76,7 @@ class NlpOptions:
     sim_dt_s: float = 0.1            # the replay's simulator step, for the ramp's first interval
     ipopt: tuple = ()                # further IPOPT options as (name, value) pairs, e.g. (("print_level", 5),)
     objective: Objective = FUEL      # what the plan minimises, DP and NLP alike (``ems.optimal.objective``)
+    depot: DepotTerminal | None = None  # a depot charge after the shift: the end SOC free up to the start
 
 
 @dataclass
@@ -133,7 +136,7 @@ def optimize(vehicle, demand: Demand, opts: NlpOptions | None = None, *, seed=No
 def _dp_seed(vehicle, demand, opts):
     """The DP's plan at the NLP's terminal SOC and start cost, solved on intervals of about ``opts.seed_dt_s``
     and repeated on the demand's own; no plan is an ``NlpError`` with the DP's status."""
-    dp_opts = replace(opts.dp, soc_end=opts.soc_end, objective=opts.objective,
+    dp_opts = replace(opts.dp, soc_end=opts.soc_end, objective=opts.objective, depot=opts.depot,
                       start_cost_kg=opts.start_cost_kg if opts.start_cost_kg is not None else opts.dp.start_cost_kg)
     m = max(1, int(round(opts.seed_dt_s / demand.dt_s)))
     try:
@@ -171,6 +174,8 @@ def _seeded(prob, vehicle, demand, opts, dp_plan) -> Plan:
     fuel = float(np.sum(true_rate) * dt) + starts * per_start
     info.update(fuel_kg=fuel, starts=starts)
     objective_kg = fuel + split_cost_kg(opts.objective, soc, on, dt)
+    if opts.depot is not None:
+        objective_kg += float(opts.depot.kg(soc[-1]))
     return Plan(dt_s=dt, t_s=demand.t_s, on=on, p_gen_W=p_gen * on, p_batt_W=p_batt, p_res_W=p_res, p_aux_W=p_aux,
                 soc=soc, fuel_kgps=true_rate, fuel_kg=fuel, fuel_relaxed_kg=None, status=info["status"],
                 iterations=info["iterations"], solve_s=dp_plan.solve_s + info["solve_s"], build_s=prob.build_s,

@@ -143,3 +143,32 @@ def split_cost_kg(objective: Objective, soc, on, dt_s) -> float:
     soc = np.asarray(soc, dtype=float)
     wear = objective.wear_kg(soc[:-1], soc[1:], dt_s, xp_numpy)
     return float(np.sum(wear) + objective.engine_kg_per_s * dt_s * np.sum(np.asarray(on) > 0.5))
+
+
+@dataclass(frozen=True)
+class DepotTerminal:
+    """A depot charge after the shift as the plans' terminal cost: a plan may end anywhere between the battery's
+    window bottom and its start SOC, and the depot's charger (``ems.depot``) brings it back from the grid; the
+    grid's energy priced at ``kg_per_J`` [kg of fuel per J at the meter]: the electricity and its CO2 at the
+    economics file's prices over a kilogram of fuel's for the cost objective, 0 for the fuel objective (the
+    plan's fuel is then its fuel, the grid pays the rest, as a depot-charged rule's is)."""
+    curve: object            # ``ems.depot.GridCurve``
+    kg_per_J: float
+
+    def kg(self, soc):
+        """The terminal cost [kg of fuel] of ending at ``soc`` (an array; 0 at and above the start SOC)."""
+        return self.kg_per_J * self.curve.at(soc)
+
+
+def depot_terminal(vehicle, econ, priced: Objective) -> DepotTerminal:
+    """The depot charge's terminal cost for ``vehicle`` at ``econ``'s charger and prices under ``priced``; a
+    ValueError where the economics file has no ``[depot]``."""
+    from ems.depot import grid_curve
+    if econ is None or econ.charger_W is None or econ.charger_efficiency is None:
+        raise ValueError("depot charging needs an economics file with a [depot] table (charger_kW, "
+                         "charger_efficiency)")
+    curve = grid_curve(vehicle.battery, econ.charger_W, econ.charger_efficiency)
+    per_J = 0.0
+    if priced.name == "cost":
+        per_J = (econ.electricity_EUR_per_J + econ.grid_co2_kg_per_J * econ.co2_EUR_per_kg) / priced.eur_per_kg
+    return DepotTerminal(curve, per_J)

@@ -26,7 +26,8 @@ def plan_and_replay(vehicle, duty, *, dt_s=1.0, sim_dt_s=0.1, opts: NlpOptions |
     t0 = time.perf_counter()
     demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s)
     plan = optimize(vehicle, demand, opts)
-    result = simulate(vehicle, duty, PlanFollower.from_plan(plan, vehicle), dt_s=sim_dt_s, log_every=log_every)
+    follower = PlanFollower.from_plan(plan, vehicle, depot_charge=float(opts is not None and opts.depot is not None))
+    result = simulate(vehicle, duty, follower, dt_s=sim_dt_s, log_every=log_every)
     report = {
         "fuel_kg": plan.fuel_kg, "fuel_relaxed_kg": plan.fuel_relaxed_kg, "status": plan.status,
         "iterations": plan.iterations, "solve_s": plan.solve_s, "build_s": plan.build_s, "steps": plan.steps,

@@ -110,6 +110,7 @@ class PlanFollower:
     soc_tau_s: float = 60.0      # SOC error -> power correction time constant
     name: str = "nlp"
     p_correct_max_W: float = None  # ceiling of the correction (None: ``p_max_W``); ``from_plan``: the efficient one
+    depot_charge: float = 0.0    # 1: the plan ends for a depot charge (``ems.depot``), not for the engine's recharge
 
     @classmethod
     def from_plan(cls, plan, vehicle, name="nlp", **options):

@@ -22,7 +22,8 @@ The equations are the simulator's, through the CasADi backend (``ems.optimal.cas
   the demand is beyond what the battery gives at full charge (the last few kW cost a quarter more fuel
   per kWh);
 * no recuperation below 10 km/h: the demand offers no electric braking there;
-* terminal SOC equal to the start unless another is asked for;
+* terminal SOC equal to the start unless another is asked for; with a depot charge (``opts.depot``) any end
+  SOC from the window's bottom up to the start, the depot's grid energy priced as the terminal cost;
 * fuel: the generator set's steady fuel rate at ``P_k`` (engine map with its Willans no-load line, generator
   and rectifier losses), through its convex envelope ``fuel_convex`` (``ems.optimal.casadi_plant`` says why):
   ``u_k f(0) + (fuel_convex(P_k) - f(0))``, the idle fuel wherever the engine is on; the engine-cooling
@@ -144,6 +145,13 @@ class SplitProblem:
         priced = getattr(self.opts, "objective", FUEL)
         if priced.wear_kg_per_share > 0.0:
             obj += F_SCALE * ca.sum1(priced.wear_kg(soc[:n], soc[1:], dt, xp_casadi, NLP_SMOOTH_PER_H))
+        depot = getattr(self.opts, "depot", None)
+        if depot is not None and depot.kg_per_J > 0.0:
+            # the depot's grid energy, linear in the end SOC between the window's bottom and the start (its
+            # charge losses make it slightly convex: the plan's own figure takes the exact curve)
+            bottom = self.vehicle.battery.soc_min
+            per_soc_kg = depot.kg(np.array([bottom]))[0] / (self.soc0 - bottom)
+            obj += F_SCALE * per_soc_kg * (self.soc0 - soc[n])
         self.outputs = ca.Function("outputs", [x, u], [p, p_batt, r * P_SCALE_W, p_aux, soc, ca.sum1(fuel) * dt,
                                                        e * P_SCALE_W])
         return {"x": x, "p": u, "f": obj, "g": g}
@@ -189,6 +197,8 @@ class SplitProblem:
         z_ub = np.full(n + 1, (bat.soc_max - self.soc0) * self.c_j / E_SCALE_J)
         z_lb[0] = z_ub[0] = 0.0
         z_lb[-1] = z_ub[-1] = (self.soc_end - self.soc0) * self.c_j / E_SCALE_J
+        if getattr(self.opts, "depot", None) is not None:   # any end SOC up to the start: the depot charges it back
+            z_ub[-1] = 0.0
         self.z_bounds = (z_lb, z_ub)
         # below p_max_share of the maximum, except where the demand is beyond what the battery gives at full charge
         p_dis_full = float(f.battery(bat.soc_max - 0.05, 0.0)[3])
