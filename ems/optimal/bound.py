@@ -54,6 +54,7 @@ a lower bound, not certified (``Bound.certified`` is False and ``Bound.not_prove
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -97,20 +98,31 @@ class Bound:
 
 
 class _Battery:
-    """``l(b)`` and its slope at the largest open-circuit voltage; the terminal power range of any SOC."""
+    """``l(b)`` and its slope at the largest open-circuit voltage; the terminal power range of any SOC.
 
-    def __init__(self, bat):
-        ocv = on(bat_eq.open_circuit_V, xp_numpy)(np.asarray(bat.ocv_soc), bat)
-        self.bat, self.soc_top = bat, float(bat.ocv_soc[int(np.argmax(ocv))])   # where the OCV is largest
+    With ``soc_range = (lo, hi)``: the same for the SOCs in that range only (``ems.optimal.soc_bound``): the
+    largest open-circuit voltage in the range (the curve is piecewise linear: at an end or a knot), and the
+    limits of ``power_limits_W`` with their derating factors at their most permissive in the range."""
+
+    def __init__(self, bat, soc_range=None):
+        socs = np.asarray(bat.ocv_soc, dtype=float)
+        k_ch = k_dis = 1.0
+        if soc_range is not None:
+            lo, hi = soc_range
+            socs = np.union1d(socs[(socs > lo) & (socs < hi)], [lo, hi])
+            k_ch = float(np.clip((bat.soc_max - lo) / max(bat.soc_max - bat.soc_derate_charge, 1e-9), 0.0, 1.0))
+            k_dis = float(np.clip((hi - bat.soc_min) / max(bat.soc_derate_discharge - bat.soc_min, 1e-9), 0.0, 1.0))
+        ocv = on(bat_eq.open_circuit_V, xp_numpy)(socs, bat)
+        self.bat, self.soc_top = bat, float(socs[int(np.argmax(ocv))])   # where the OCV is largest
         self._current = on(bat_eq.current_A, xp_numpy)
         self.u = float(np.max(ocv))
         self.r = float(on(bat_eq.resistance_ohm, xp_numpy)(bat))
         i_ch = bat.max_charge_current_A
-        self.b_lo = -(self.u * i_ch + self.r * i_ch * i_ch)
+        self.b_lo = -k_ch * (self.u * i_ch + self.r * i_ch * i_ch)
         # power_limits_W: k (u_oc i - r i^2) with k <= 1, i <= the rated current and below u_oc / 2r, where the
         # power rises with i and with u_oc: at most its value at the largest u_oc and current
         i_dis = min(bat.max_discharge_current_A, self.u / (2.0 * self.r))
-        self.b_hi = self.u * i_dis - self.r * i_dis * i_dis
+        self.b_hi = k_dis * (self.u * i_dis - self.r * i_dis * i_dis)
 
     def internal(self, b):
         """``l(b)`` [W]: the open-circuit voltage times the current (eqs. 11-12) at the largest OCV."""
@@ -150,6 +162,29 @@ def _on_cost(b0, lam, bt, xv, yv, c1s):
 
 
 @jit
+def _ramp_step(j, c_off_0, c_off_1, c_on_k):
+    """One step of ``_ramp_states``' recursion: the least totals ``j`` over the engine's states (0 off, 1 .. m
+    on) before the step, the step's costs (off after off, off after on, on in each on-state). Returns (the
+    totals after the step, the best predecessor of off, of the last on-state)."""
+    m = len(c_on_k)
+    nj = np.empty(m + 1)
+    on_best, on_arg = np.inf, 1
+    for s in range(1, m + 1):
+        if j[s] < on_best:
+            on_best, on_arg = j[s], s
+    a, b = j[0] + c_off_0, on_best + c_off_1
+    nj[0] = a if a <= b else b
+    back0 = 0 if a <= b else on_arg
+    nj[1] = j[0] + c_on_k[0]
+    for s in range(2, m):
+        nj[s] = j[s - 1] + c_on_k[s - 1]
+    a, b = j[m - 1], j[m]
+    nj[m] = (a if a <= b else b) + c_on_k[m - 1]
+    back1 = m - 1 if a <= b else m
+    return nj, back0, back1
+
+
+@jit
 def _ramp_states(c_off, c_on):
     """Least total over engine-state sequences: the engine off, or on in its ``j``-th step since a start
     (``j = 1 .. T``, the power ramp's cap), or on beyond the ramp (``T + 1``). Per-step costs: ``c_off[k,
@@ -160,21 +195,8 @@ def _ramp_states(c_off, c_on):
     j[0] = 0.0                  # before the first step: off (a start at step 0 is state 1)
     back = np.zeros((n, 2), dtype=np.int64)   # the best predecessor of off and of the last on-state
     for k in range(n):
-        nj = np.empty(m + 1)
-        on_best, on_arg = np.inf, 1
-        for s in range(1, m + 1):
-            if j[s] < on_best:
-                on_best, on_arg = j[s], s
-        a, b = j[0] + c_off[k, 0], on_best + c_off[k, 1]
-        nj[0] = a if a <= b else b
-        back[k, 0] = 0 if a <= b else on_arg
-        nj[1] = j[0] + c_on[k, 0]
-        for s in range(2, m):
-            nj[s] = j[s - 1] + c_on[k, s - 1]
-        a, b = j[m - 1], j[m]
-        nj[m] = (a if a <= b else b) + c_on[k, m - 1]
-        back[k, 1] = m - 1 if a <= b else m
-        j = nj
+        j, b0, b1 = _ramp_step(j, c_off[k, 0], c_off[k, 1], c_on[k])
+        back[k, 0], back[k, 1] = b0, b1
     state = np.zeros(n, dtype=np.int64)
     s = int(np.argmin(j))
     total = j[s]
@@ -189,6 +211,23 @@ def _ramp_states(c_off, c_on):
         else:
             s = back[k, 1]
     return total, state
+
+
+@jit
+def ramp_interval_totals(c_off, c_on, m_steps):
+    """``_ramp_states``' least total of each interval of ``m_steps`` steps (the last one may be shorter), each
+    interval free to start in any engine state and to end in any: a relaxation of the one recursion over all
+    steps (every sequence of states of the whole run gives each interval a sequence it minimises over), so
+    the totals are at most the whole run's in sum. Returns one total per interval."""
+    n, m = c_on.shape
+    count = (n + m_steps - 1) // m_steps
+    out = np.empty(count)
+    for i in range(count):
+        j = np.zeros(m + 1)     # any state before the interval's first step, at no cost
+        for k in range(i * m_steps, min((i + 1) * m_steps, n)):
+            j, _, _ = _ramp_step(j, c_off[k, 0], c_off[k, 1], c_on[k])
+        out[i] = np.min(j)
+    return out
 
 
 class _Dual:
@@ -211,8 +250,8 @@ class _Dual:
         # a power added to a step's bus costs at least l' of the least battery power that step can have, or
         # nothing where that step may be dissipating a surplus (rounded down: steps with equal slopes share work)
         low = base - fl.p_max_W - aux.eng_fan_max_W
-        nxt = np.concatenate([low[1:], low[-1:]])
-        self.slope_next = np.where(nxt < self.bt.b_lo, 0.0, np.floor(self.bt.slope(nxt) * 1e2) / 1e2)
+        self._low_next = np.concatenate([low[1:], low[-1:]])
+        self.slope_next = self._slopes_next(self.bt)
         self.slope_max = float(self.bt.slope(self.bt.b_hi))
         free = aux.compressor_W * self.dt * np.count_nonzero(base - fl.p_max_W - aux.compressor_W < self.bt.b_lo)
         self.compressor_J = max(dem.compressor_J - free, 0.0)
@@ -224,13 +263,31 @@ class _Dual:
         self.caps = np.minimum(np.arange(1, steps + 2) * eng.ramp_up_Wps * self.dt, fl.p_max_W)
         self.caps[-1] = fl.p_max_W
 
-    def __call__(self, lam):
-        """(L(lambda) [kg], its subgradient: stored energy the minimiser uses minus the run's [J])."""
+    def _slopes_next(self, bt):
+        nxt = self._low_next
+        return np.where(nxt < bt.b_lo, 0.0, np.floor(bt.slope(nxt) * 1e2) / 1e2)
+
+    def with_battery(self, bt):
+        """The same dual with the battery estimates ``bt`` (a ``_Battery`` of a SOC range) in the per-step
+        costs (``step_costs``); the compressor's and the target's terms stay the whole run's."""
+        other = copy.copy(self)
+        other.bt = bt
+        other.slope_next = self._slopes_next(bt)
+        other.slope_max = float(bt.slope(bt.b_hi))
+        return other
+
+    def step_costs(self, lam, slope_next=None):
+        """Each step's least cost [kg] in each engine state at the price ``lam`` [kg/J], and the stored energy
+        each choice uses [W]: ``(c_off[n, prev], x_off, c_on[n, on-state], x_on)``, the inputs of
+        ``_ramp_states``. ``slope_next`` [-] replaces the least slope ``l'`` at which a running step's cooling
+        load enters the next step's bus (default: ``self.slope_next``; 0 drops that load, a relaxation)."""
         dt, bt, n = self.dt, self.bt, len(self.base)
         caps = self.caps
         c_off, x_off = np.empty((n, 2)), np.empty((n, 2))       # what each choice costs and adds to the
         c_on, x_on = np.empty((n, len(caps))), np.empty((n, len(caps)))   # subgradient [W]
-        slope = self.slope_next if lam >= 0.0 else np.full(n, self.slope_max)
+        if slope_next is None:
+            slope_next = self.slope_next
+        slope = slope_next if lam >= 0.0 else np.full(n, self.slope_max)
         c1s = lam * self.c1 * slope   # per W of P: the next step's cooling, its load part
         for prev in (0, 1):
             b0 = self.base + self.c0 * prev
@@ -245,11 +302,21 @@ class _Dual:
                 cost = np.interp(p, self.xv, self.yv) + c1s * p + lam * bt.internal(np.maximum(b, bt.b_lo))
                 c_on[:, col] = np.where(b <= bt.b_hi * (1 + 1e-12), cost * dt, np.inf)
                 x_on[:, col] = bt.internal(np.maximum(b, bt.b_lo)) + self.c1 * slope * p
+        return c_off, x_off, c_on, x_on
+
+    def compressor_term_J(self, lam):
+        """The compressor's least stored energy [J] as the bound prices it (at the least slope of ``l``)."""
+        return self.compressor_J * (self.compressor_slope if lam >= 0.0 else self.slope_max)
+
+    def __call__(self, lam):
+        """(L(lambda) [kg], its subgradient: stored energy the minimiser uses minus the run's [J])."""
+        dt, n = self.dt, len(self.base)
+        c_off, x_off, c_on, x_on = self.step_costs(lam)
         total, state = _ramp_states(c_off, c_on)
         k = np.arange(n)
         prev_on = np.concatenate([[0], state[:-1]]) > 0
         used = np.where(state == 0, x_off[k, prev_on.astype(int)], x_on[k, np.maximum(state - 1, 0)])
-        comp = self.compressor_J * (self.compressor_slope if lam >= 0.0 else self.slope_max)
+        comp = self.compressor_term_J(lam)
         return total + lam * (comp - self.target_J), float(np.sum(used) * dt) + comp - self.target_J
 
 
