@@ -80,7 +80,7 @@ rounding: the stored energy is exact at every boundary.
 Measured (hybrid 744, the battery-preferred run's trajectory, 10-s intervals, 23 prices): duty 5 9.6097 kg and
 duty 6 5.1404 kg, both EQUAL to ``ems.optimal.bound`` (9.6097, 5.1404): on neither does the window bind at
 the optimum (its SOC stays within 0.81-0.95 and 0.89-0.95), and the cells of constraint 8 (0.02 wide) add
-nothing on duty 6; without constraint 7 the programme gives 9.527 (60-s intervals: 9.543) and 5.099
+nothing on either (125 s on duty 5 with them, 16 s without); without constraint 7 the programme gives 9.527 (60-s intervals: 9.543) and 5.099
 (5.107; 300 s: 5.110): the interval relaxations of 1 cost more than the window gains. Where the window binds
 it is far tighter: a battery 0.1 % below its top with a minute of braking, then a minute of motoring,
 1.042 kg against 0.028 (``tests/test_soc_bound.py``).
