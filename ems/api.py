@@ -497,7 +497,7 @@ def gap_pct(fuel_kg: float | None, reference_kg: float | None) -> float | None:
 def compare(vehicle: str = "cases/vehicles/hybrid744.toml", duties=("cases/duties/duty5.toml",),
             strategies=None, *, baseline: str = "cases/vehicles/loco744.toml", out=None, dt_s: float = PLANT_DT_S,
             step_s: float = 1.0, workers: int | None = None, progress: bool = True, economics="default",
-            tune_on=None, options=None) -> Comparison:
+            tune_on=None, options=None, perturb: tuple = ()) -> Comparison:
     """Every strategy against the optimum, duty by duty (``ems compare``), in parallel on the machine's cores.
 
     Parameters
@@ -525,10 +525,17 @@ def compare(vehicle: str = "cases/vehicles/hybrid744.toml", duties=("cases/dutie
         The economics file of the cost keys and the payback (``ems.economics``; "default": the shipped
         ``cases/economics/cz_2024.toml``); None: no costs.
     tune_on : sequence of str or pathlib.Path, optional
-        Tune the rule-family strategies' free parameters on these duties (``ems.studies.tuning``) and run
-        ``duties`` with the tuned options; the caller leaves the tuning duties out of ``duties``.
+        Tune the free parameters of the rule-family and MPC strategies on these duties
+        (``ems.studies.tuning``) and run ``duties`` with the tuned options; the caller leaves the tuning duties
+        out of ``duties``.
     options : dict, optional
-        ``{strategy: {option: value}}`` for the rule-family strategies (SI units); tuned ones override them.
+        ``{strategy: {option: value}}`` for the rule-family strategies and the MPC's (SI units; an MPC's
+        checked against its ranges, ``ems.registry.check_options``); tuned ones override them.
+    perturb : tuple of str
+        Also run every duty as it really happens (``perturb``: ``heavier``, ``extra-stop``, ``longer-dwells``,
+        applied in turn): every strategy runs the perturbed duty, the MPC previewing it as planned, the plans
+        and the bound solved on it as run (the hindsight yardstick); each such duty and its rows carry
+        ``perturbation`` (``ems.studies.compare``).
 
     Returns
     -------
@@ -548,13 +555,15 @@ def compare(vehicle: str = "cases/vehicles/hybrid744.toml", duties=("cases/dutie
     from ems.studies.compare import STRATEGIES, Setup, parse_strategies
     from ems.studies.compare import compare as run_compare
     names = STRATEGIES if strategies is None else parse_strategies(",".join(strategies))
+    perturb = (perturb,) if isinstance(perturb, str) else tuple(perturb)
+    _check_compare_input(vehicle, duties, options, perturb)
     tuned = {}
     if tune_on:
         from ems.studies.tuning import tune
         tuned = tune(str(vehicle), str(baseline), [str(d) for d in dict.fromkeys(tune_on)], names, dt_s=dt_s,
-                     workers=workers, progress=progress)
+                     step_s=step_s, workers=workers, progress=progress)
     chosen = {**(options or {}), **{s: t["options"] for s, t in tuned.items()}}
-    setup = Setup(str(vehicle), str(baseline), dt_s=dt_s, step_s=step_s, options=chosen)
+    setup = Setup(str(vehicle), str(baseline), dt_s=dt_s, step_s=step_s, options=chosen, perturb=perturb)
     table = run_compare(setup, [str(d) for d in dict.fromkeys(duties)], names, workers=workers, progress=progress)
     if tuned:
         table["tuning"] = tuned
@@ -564,6 +573,18 @@ def compare(vehicle: str = "cases/vehicles/hybrid744.toml", duties=("cases/dutie
     if out is not None:
         comparison.write(out)
     return comparison
+
+
+def _check_compare_input(vehicle, duties, options, perturbations):
+    """Before any run: the MPC strategies' options against their ranges, and every duty perturbable as
+    asked (a speed trace has no dwells to lengthen nor a stop to add); a ValueError naming it otherwise."""
+    mpc_options = {s: o for s, o in (options or {}).items() if registry.get(s).family == "mpc"}
+    if mpc_options:
+        v = load_vehicle(vehicle)
+        for s, o in mpc_options.items():
+            registry.check_options(s, o, v)
+    for d in duties if perturbations else ():
+        perturb(load_duty(d), *perturbations)
 
 
 def _add_costs(table, economics, vehicle, baseline):

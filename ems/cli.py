@@ -133,6 +133,9 @@ def _compare_parser(sub):
                    help=f"prices, costs and emission factors of the cost keys and the payback (default {ECONOMICS})")
     c.add_argument("--tune-on", nargs="+", action="extend", default=None, metavar="FILE", dest="tune_on",
                    help="tune the strategies' free parameters on these duties, judge them on the other --duty ones")
+    c.add_argument("--perturb", action="append", default=[], choices=["heavier", "extra-stop", "longer-dwells"],
+                   help="also run every judged duty as it really happens (as ems simulate --perturb; repeatable, "
+                        "applied in turn): the MPC previews it as planned, the plans and the bound are its hindsight")
     c.add_argument("--json", action="store_true", help="print the results object (results.json) instead")
 
 

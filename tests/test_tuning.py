@@ -30,7 +30,7 @@ def test_the_grid_starts_with_the_defaults_and_keeps_its_thresholds_ordered(hybr
     cands = grid("battery-preferred", hybrid744)
     assert cands[0] == {} and cands.count({}) == 1 and len(cands) > 5
     assert all(option_problem("battery-preferred", c) is None for c in cands)
-    assert grid("mpc", hybrid744) == [{}]       # no grid: the defaults only
+    assert grid("bound", hybrid744) == [{}]     # no free parameters: the defaults only
 
 
 def test_tune_keeps_the_least_fuel_candidate(tmp_path):

@@ -23,9 +23,10 @@ def cmd_compare(args):
     econ_file = economics_file(args.economics)
     load_economics(econ_file)   # before the comparison too: a bad file is one line now
     tune_duties, duties = _split_tuning(args, duties)
+    _check_perturb(args, duties)
     comparison = api.compare(args.vehicle, duties, strategies, baseline=args.baseline, out=Path(args.out),
                              dt_s=args.dt, step_s=args.step, workers=args.workers, economics=econ_file,
-                             tune_on=tune_duties)
+                             tune_on=tune_duties, perturb=tuple(args.perturb))
     incomplete = comparison.incomplete
     if args.json:
         print(dumps(comparison.to_dict()))
@@ -48,6 +49,18 @@ def _split_tuning(args, duties):
     if not judged:
         raise UsageError("--tune-on: every --duty is a tuning duty; nothing is left to judge the strategies on")
     return tune, judged
+
+
+def _check_perturb(args, duties):
+    """Every judged duty can be perturbed as --perturb asks (a speed trace has no dwells nor stops): one line
+    before any work otherwise."""
+    from ems.api import perturb
+    from sim.cases.duties import load_duty
+    for d in duties if args.perturb else ():
+        try:
+            perturb(load_duty(d), *args.perturb)
+        except ValueError as exc:
+            raise UsageError(f"--perturb: {d}: {exc}") from None
 
 
 def _check_vehicles(args, strategies):

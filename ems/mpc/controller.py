@@ -107,6 +107,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ems.mpc.levels import LEVELS, BestPointReach, DutyPreview, TractionCap
+from ems.mpc.options import DEFAULT_BLOCK_S, DEFAULT_TRACKING_PP
 from ems.mpc.qp import HorizonQp, QpModel, horizon_edges
 from ems.mpc.setpoints import (
     SP_FALLBACK,
@@ -134,11 +135,11 @@ class MpcOptions:
     fine_s: float = 30.0         # the horizon's first part at the control step, then coarse_s intervals
     coarse_s: float = 10.0
     window_s: float = 300.0      # no preview: the moving mean's window (``ems.mpc.forecast``)
-    block_s: float = 10.0        # shortest engine run of the rounding (tuned on the shipped duties: README)
+    block_s: float = DEFAULT_BLOCK_S  # shortest engine run of the rounding (tuned on the shipped duties: README)
     min_on_s: float = 0.0        # the user's minimum on-time (blocks are at least this long)
     share_on: float = 0.5
     share_stay: float = 0.4
-    tracking_pp: float = 10.0    # SOC deviation at the horizon's end that doubles the price of energy
+    tracking_pp: float = DEFAULT_TRACKING_PP  # SOC deviation at the horizon's end that doubles the price of energy
     eps: float = 1e-5            # OSQP's absolute and relative tolerance
     qp_max_iter: int = 10000     # OSQP iterations: enough for the QPs just after a departure on the perturbed
                                  # duties; converged QPs stop early

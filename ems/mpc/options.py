@@ -26,3 +26,21 @@ def option_ranges(vehicle, preview: str = "full") -> dict:
         common["follow_reference"] = (0, 1, "", "0 or 1")
         common["catch_up_gain"] = (0.0, 100.0, "", "rated traction powers per relative speed deficit")
     return common
+
+
+# defaults of ``ems.mpc.controller.MpcOptions`` that the tuning grid is centred on (defined here, read there)
+DEFAULT_TRACKING_PP = 10.0
+DEFAULT_BLOCK_S = 10.0
+
+
+def tuning_grid(vehicle, preview: str = "full") -> list[dict]:
+    """Candidates for ``ems compare --tune-on`` (``ems.studies.tuning``) at every information level, besides
+    the defaults: the terminal SOC weight halved and doubled (``tracking_pp`` 5 and 20 pp, the SOC deviation
+    at the horizon's end that doubles the price of stored energy: a stiffer pull follows the reference more
+    closely, a looser one lets the horizon's own trade decide) and the rounding's block doubled (``block_s``
+    20 s: fewer, longer engine runs; the runner-up of 10, 20 and 30 s when the default was set on the
+    shipped duties, README). Three candidates and the defaults, because each is a whole MPC run of a tuning
+    duty (tens of seconds). The same candidates serve every level and vehicle (the arguments are the
+    interface of every strategy's grid)."""
+    return [{"tracking_pp": 0.5 * DEFAULT_TRACKING_PP}, {"tracking_pp": 2.0 * DEFAULT_TRACKING_PP},
+            {"block_s": 2.0 * DEFAULT_BLOCK_S}]

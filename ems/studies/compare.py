@@ -42,6 +42,20 @@ Choices made here (also in the report):
   no numbers, the others still run, and the command exits with 1;
 * the power-split figure shows the best and the worst strategy among those with a battery (the diesel's
   split is all engine); "best" is the least fuel at the start SOC among the simulator runs.
+
+Duties as they really happen (``Setup.perturb``, ``ems compare --perturb``)
+--------------------------------------------------------------------------
+With perturbations (``sim.cases.perturbations``, applied in turn as ``ems simulate --perturb`` does) every
+duty is also run as it really happens, as a case of its own (named as the perturbed duty,
+``duty5+heavier+extra-stop``). Every strategy runs that duty: the rules, ``ecms`` and ``a-ecms`` decide from
+what the locomotive sees (``ecms``'s factor is still found on the duty as planned, as in ``ems simulate``);
+the MPC at each level is built on the duty as planned (its preview, its schedule, the full level's NLP plan
+of the planned duty as its terminal reference) and run on the perturbed one. The plans (``nlp``, ``dp``)
+and the bound are solved on the duty as run: they are the hindsight yardstick of what the perturbed duty
+could have cost, not something a locomotive could have planned. Then every duty and row of the
+comparison carries ``perturbation``: the perturbations' names joined by ``+``, ``""`` for the duty as
+planned; ``summary`` stays over the duties as planned and ``summary_perturbed`` is over the perturbed
+ones. A comparison without perturbations has no such keys.
 """
 from __future__ import annotations
 
@@ -71,7 +85,8 @@ class Setup:
     dt_s: float = 0.1            # plant step
     step_s: float = 1.0          # decision interval of the optimisers and control step of the MPC
     own_bounds: bool = True      # every run also against the bound of its own trajectory (2-5 s a run)
-    options: dict = field(default_factory=dict)  # strategy -> its options (the rules' and ECMS's; tuned ones)
+    options: dict = field(default_factory=dict)  # strategy -> its options (the rules', ECMS's, the MPC's; tuned ones)
+    perturb: tuple = ()          # every duty also run as it really happens with these (module docstring)
 
 
 @dataclass(frozen=True)
@@ -79,7 +94,8 @@ class Task:
     setup: Setup
     duty: str                    # duty case file
     strategy: str
-    plan: object = None          # the NLP plan of the duty (for the MPC's terminal reference)
+    plan: object = None          # the NLP plan of the duty as planned (for the MPC's terminal reference)
+    perturb: tuple = ()          # run the duty as it really happens (``ems.api.perturb``); () as planned
 
 
 def parse_strategies(text: str) -> tuple[str, ...]:
@@ -94,7 +110,8 @@ def parse_strategies(text: str) -> tuple[str, ...]:
 
 # ---- one task (runs in a worker process) ----------------------------------------------------------
 def run_task(task: Task) -> dict:
-    """Run one strategy on one duty; returns {"duty", "strategy", "row", "series", "plan_soc", "plan"}."""
+    """Run one strategy on one duty (as it really happens with ``task.perturb``); returns {"duty", "strategy",
+    "row", "series", "plan_soc", "plan"}, "duty" the name of the duty as run."""
     from ems.optimal.bound import BoundError
     from ems.optimal.dp import DpError
     from ems.optimal.nlp import NlpError
@@ -103,7 +120,7 @@ def run_task(task: Task) -> dict:
     t0 = time.perf_counter()
     setup = task.setup
     vehicle = load_vehicle(setup.baseline if task.strategy in ON_BASELINE else setup.vehicle)
-    duty = load_duty(task.duty)
+    duty = as_run(load_duty(task.duty), task.perturb)
     out = {"duty": duty.name, "strategy": task.strategy, "series": None, "plan_soc": None, "plan": None}
     try:
         out.update(_runner(task.strategy)(task, vehicle, duty))
@@ -111,6 +128,22 @@ def run_task(task: Task) -> dict:
         out["row"] = failed_row(task.strategy, vehicle.name, str(exc))
     out["row"]["compute_s"] = time.perf_counter() - t0
     return out
+
+
+def as_run(duty, perturb: tuple):
+    """``duty`` as it really happens with the perturbations ``perturb`` (``ems.api.perturb``), or itself."""
+    if not perturb:
+        return duty
+    from ems.api import perturb as perturbed
+    return perturbed(duty, *perturb)
+
+
+def _as_planned(task, duty):
+    """The duty as planned of ``task``, whose ``duty`` is as run: what the controllers are built on."""
+    if not task.perturb:
+        return duty
+    from sim.cases.duties import load_duty
+    return load_duty(task.duty)
 
 
 def failed_row(strategy, vehicle_name, why) -> dict:
@@ -170,7 +203,9 @@ def _simulated(task, strategy, vehicle, result, **extra) -> dict:
 def _rule(task, vehicle, duty):
     from sim.simulator import simulate
     options = task.setup.options.get(task.strategy, {})
-    controller = registry.make_controller(task.strategy, vehicle, duty=duty, dt_s=task.setup.dt_s, **options)
+    # built on the duty as planned (``ecms``'s factor), run on the duty as run
+    controller = registry.make_controller(task.strategy, vehicle, duty=_as_planned(task, duty), dt_s=task.setup.dt_s,
+                                          **options)
     result = simulate(vehicle, duty, controller, dt_s=task.setup.dt_s)
     return _simulated(task, task.strategy, vehicle, result, **registry.controller_keys(controller),
                       **({"options": options} if options else {}))
@@ -226,21 +261,22 @@ def _bound(task, vehicle, duty):
 
 
 def _mpc(task, vehicle, duty):
-    """An MPC strategy at its information level (``ems.registry``: ``preview``); the full preview takes its
-    duty's NLP plan as its terminal reference when that was solved here (``task.plan``)."""
-    from ems.mpc.controller import Mpc, MpcOptions, mpc_for, mpc_report
+    """An MPC strategy at its information level (``ems.registry``: ``preview``) with its options
+    (``Setup.options``: ``ems.mpc.controller.MpcOptions`` fields, the tuned ones), built on the duty as
+    planned and run on the duty as run; the full preview takes the planned duty's NLP plan as its terminal
+    reference when that was solved here (``task.plan``)."""
+    from ems.mpc.controller import MpcOptions, mpc_for, mpc_report
     from sim.simulator import simulate
-    opts = MpcOptions(control_dt_s=task.setup.step_s)
+    options = task.setup.options.get(task.strategy, {})
+    opts = MpcOptions(**{"control_dt_s": task.setup.step_s, **options})
     preview = registry.get(task.strategy).preview
-    if task.plan is not None and preview == "full":
-        plan = task.plan
-        controller = Mpc(vehicle, plan.demand, plan.soc, opts, soc_plan_dt_s=plan.dt_s)
-    else:
-        controller = mpc_for(vehicle, duty, opts, dt_s=task.setup.step_s, sim_dt_s=task.setup.dt_s, preview=preview)
+    controller = mpc_for(vehicle, _as_planned(task, duty), opts, dt_s=task.setup.step_s, sim_dt_s=task.setup.dt_s,
+                         plan=task.plan if preview == "full" else None, preview=preview)
     result = simulate(vehicle, duty, controller, dt_s=task.setup.dt_s)
     rep = mpc_report(vehicle, result, controller)
     return _simulated(task, task.strategy, vehicle, result, mpc_fallbacks=rep["mpc_fallbacks"],
-                      qp_median_ms=rep["qp_median_ms"], qp_p99_ms=rep["qp_p99_ms"], mpc_steps=rep["mpc_steps"])
+                      qp_median_ms=rep["qp_median_ms"], qp_p99_ms=rep["qp_p99_ms"], mpc_steps=rep["mpc_steps"],
+                      **({"options": options} if options else {}))
 
 
 _RUNNERS = {"nlp": _nlp, "dp": _dp, "bound": _bound}
@@ -256,14 +292,27 @@ def _runner(strategy):
 
 
 # ---- the whole comparison ------------------------------------------------------------------------
+def cases_of(duties: list[str], perturb: tuple = ()) -> list:
+    """The cases of a comparison: every duty file as planned, then, with ``perturb``, every one as it really
+    happens, ``(file, perturb)``."""
+    return list(duties) + ([(d, tuple(perturb)) for d in duties] if perturb else [])
+
+
+def split_case(case) -> tuple[str, tuple]:
+    """(duty file, perturbations) of a case (``cases_of``)."""
+    return (case, ()) if isinstance(case, str) else case
+
+
 def tasks_for(setup: Setup, duties: list[str], strategies: tuple[str, ...]) -> dict:
-    """Every (duty, strategy) task that can start at once; the MPC waits for its duty's NLP if that runs."""
+    """Every (case, strategy) task that can start at once (``cases_of``: each duty as planned and, with
+    ``setup.perturb``, as it really happens); the MPC waits for its planned duty's NLP if that runs."""
     calls = {}
     for strategy in _START_ORDER:
         if strategy not in strategies or (strategy == "mpc" and "nlp" in strategies):
             continue
-        for duty in duties:
-            calls[(duty, strategy)] = (run_task, Task(setup, duty, strategy))
+        for case in cases_of(duties, setup.perturb):
+            duty, perturb = split_case(case)
+            calls[(case, strategy)] = (run_task, Task(setup, duty, strategy, perturb=perturb))
     return calls
 
 
@@ -273,16 +322,20 @@ def compare(setup: Setup, duties: list[str], strategies: tuple[str, ...] = STRAT
     from ems.studies.parallel import run_calls
 
     def follow_up(key, result):
-        duty, strategy = key
-        if strategy == "nlp" and "mpc" in strategies:
-            return {(duty, "mpc"): (run_task, Task(setup, duty, "mpc", plan=result["plan"]))}
+        case, strategy = key
+        if strategy == "nlp" and "mpc" in strategies and isinstance(case, str):
+            # the plan of the duty as planned: the terminal reference of its MPC as planned and as run
+            return {(c, "mpc"): (run_task, Task(setup, case, "mpc", plan=result["plan"], perturb=split_case(c)[1]))
+                    for c in cases_of([case], setup.perturb)}
         return {}
     t0 = time.perf_counter()
     results = run_calls(tasks_for(setup, duties, strategies), workers=workers, desc="ems compare",
                         progress=progress, follow_up=follow_up)
-    table = tabulate(results, duties, strategies)
+    table = tabulate(results, cases_of(duties, setup.perturb), strategies)
     table["setup"] = {"vehicle": setup.vehicle, "baseline": setup.baseline, "dt_s": setup.dt_s,
                       "step_s": setup.step_s, "strategies": list(strategies), "wall_s": time.perf_counter() - t0}
+    if setup.perturb:
+        table["setup"]["perturb"] = list(setup.perturb)
     return table
 
 
@@ -292,12 +345,17 @@ def gap_pct(x, ref):
     return 100.0 * (x / ref - 1.0)
 
 
-def tabulate(results: dict, duties: list[str], strategies: tuple[str, ...]) -> dict:
+def tabulate(results: dict, duties: list, strategies: tuple[str, ...]) -> dict:
     """Rows per duty in the strategies' order with the gaps to the bound and to the DP, best and worst
-    strategy, and the summary over duties. ``results``: ``{(duty file, strategy): run_task's output}``."""
+    strategy, and the summary over duties. ``duties``: the cases (``cases_of``: duty files, and ``(file,
+    perturbations)`` for a duty as it really happens); ``results``: ``{(case, strategy): run_task's output}``.
+    With any perturbed case every duty and row carries ``perturbation`` (module docstring) and the perturbed
+    duties are summarised apart (``summary_perturbed``)."""
     out = {"duties": [], "series": {}, "plans": {}}
-    for duty in duties:
-        runs = {s: results[(duty, s)] for s in strategies if (duty, s) in results}
+    perturbed = any(not isinstance(c, str) for c in duties)
+    for case in duties:
+        duty, perturb = split_case(case)
+        runs = {s: results[(case, s)] for s in strategies if (case, s) in results}
         name = next(iter(runs.values()))["duty"]
         rows = [dict(runs[s]["row"]) for s in strategies if s in runs]
         by = {r["strategy"]: r for r in rows}
@@ -306,6 +364,8 @@ def tabulate(results: dict, duties: list[str], strategies: tuple[str, ...]) -> d
         for r in rows:
             x = r.get("fuel_soc_corrected_kg")
             r["gap_bound_pct"], r["gap_dp_pct"] = gap_pct(x, bound), gap_pct(x, dp)
+            if perturbed:
+                r["perturbation"] = "+".join(perturb)
         ranked = sorted((r for r in rows if r["strategy"] != "bound" and r.get("completed")
                          and r.get("fuel_soc_corrected_kg") is not None), key=lambda r: r["fuel_soc_corrected_kg"])
         split = [r["strategy"] for r in ranked if r["strategy"] not in ON_BASELINE]
@@ -313,10 +373,13 @@ def tabulate(results: dict, duties: list[str], strategies: tuple[str, ...]) -> d
                               "ladder": ladder(rows, PAPER_RULES),
                               "best": ranked[0]["strategy"] if ranked else None,
                               "best_split": split[0] if split else None,
-                              "worst_split": split[-1] if split else None})
+                              "worst_split": split[-1] if split else None,
+                              **({"perturbation": "+".join(perturb)} if perturbed else {})})
         out["series"][name] = {s: runs[s]["series"] for s in runs if runs[s]["series"] is not None}
         out["plans"][name] = {s: runs[s]["plan_soc"] for s in runs if runs[s]["plan_soc"] is not None}
-    out["summary"] = summarise(out["duties"], strategies)
+    out["summary"] = summarise([d for d in out["duties"] if not d.get("perturbation")], strategies)
+    if perturbed:
+        out["summary_perturbed"] = summarise([d for d in out["duties"] if d["perturbation"]], strategies)
     return out
 
 

@@ -43,7 +43,7 @@ CSS = ("body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;p
 
 def results_object(table: dict) -> dict:
     """The JSON object: setup, every duty's rows and references, the summary (no time series)."""
-    return {k: table[k] for k in ("setup", "duties", "summary", "tuning") if k in table}
+    return {k: table[k] for k in ("setup", "duties", "summary", "summary_perturbed", "tuning") if k in table}
 
 
 def write_outputs(table: dict, out) -> list[Path]:
@@ -66,7 +66,8 @@ def write_outputs(table: dict, out) -> list[Path]:
 
 def write_csv(table, path):
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        perturbed = any("perturbation" in d for d in table["duties"])   # a column only where there are such rows
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS + (("perturbation",) if perturbed else ()), extrasaction="ignore")
         w.writeheader()
         for d in table["duties"]:
             for r in d["rows"]:
@@ -197,13 +198,29 @@ def ladder_table(d) -> list[str]:
 
 
 def summary_table(table) -> list[str]:
+    """Per strategy over the duties as planned; with perturbed duties, then per strategy over those, each
+    row labelled with the perturbation (``summary_perturbed``)."""
     lines = ["| strategy | duties completed | total fuel at start SOC kg | mean gap to bound % | worst gap to bound % "
              "| mean gap to DP % | least fuel on |", "|---|---:|---:|---:|---:|---:|---|"]
-    for s, v in table["summary"].items():
-        lines.append(f"| {s} | {v['duties_completed']} of {v['duties']} | {_f(v['total_fuel_soc_corrected_kg'])} | "
-                     f"{_gap(v['mean_gap_bound_pct'])} | {_gap(v['max_gap_bound_pct'])} | "
-                     f"{_gap(v['mean_gap_dp_pct'])} | {', '.join(v['best_on']) or '-'} |")
+    label = _perturbed_label(table)
+    for key, suffix in (("summary", ""), ("summary_perturbed", f", run {label}")):
+        for s, v in table.get(key, {}).items():
+            lines.append(f"| {s}{suffix} | {v['duties_completed']} of {v['duties']} | "
+                         f"{_f(v['total_fuel_soc_corrected_kg'])} | {_gap(v['mean_gap_bound_pct'])} | "
+                         f"{_gap(v['max_gap_bound_pct'])} | {_gap(v['mean_gap_dp_pct'])} | {', '.join(v['best_on']) or '-'} |")
     return lines
+
+
+def _perturbed_label(table) -> str:
+    """The perturbations of the comparison's duties as run (``heavier+extra-stop``), or ""."""
+    return "+".join(table.get("setup", {}).get("perturb", ()))
+
+
+PERTURBED_NOTE = ("every strategy ran the duty as it really happens; the MPC at each level previewed it as "
+                  "planned (the rules, `ecms` and `a-ecms` know nothing of the duty ahead anyway; `ecms`'s factor "
+                  "is the planned duty's); the plans (`nlp`, `dp`) and the bound are solved on the duty as run, "
+                  "the hindsight yardstick, so the gaps say what the surprise cost against a locomotive that had "
+                  "known it")
 
 
 def answers(table) -> list[str]:
@@ -255,20 +272,28 @@ INFORMATION_LEVELS = (
 def information_table(table) -> list[str]:
     """Mean and worst gap to the bound over the duties, strategy by strategy in the order of what it knows of
     the duty (``INFORMATION_LEVELS``; a paper rule's row is the better of the two on each duty); only the
-    strategies that ran."""
+    strategies that ran. With perturbed duties, the same rows over those follow, labelled with the
+    perturbation."""
     lines = ["| information level | knows | duties | mean gap to bound % | worst gap to bound % |",
              "|---|---|---:|---:|---:|"]
-    for label, names, knows in INFORMATION_LEVELS:
-        gaps = []
-        for d in table["duties"]:
-            by = {r["strategy"]: r for r in d["rows"]}
-            g = [by[n]["gap_bound_pct"] for n in names if n in by and by[n].get("gap_bound_pct") is not None]
-            if g:
-                gaps.append(min(g))
-        if gaps:
-            lines.append(f"| {label} | {knows} | {len(gaps)} | {_gap(float(np.mean(gaps)))} | {_gap(max(gaps))} |")
-    if any(d.get("bound_kg") is not None for d in table["duties"]):
-        lines.append("| lower bound | no split of the reference trajectory can burn less | - | 0.0 | 0.0 |")
+    label = _perturbed_label(table)
+    planned = [d for d in table["duties"] if not d.get("perturbation")]
+    perturbed = [d for d in table["duties"] if d.get("perturbation")]
+    for duties, suffix in ((planned, ""), (perturbed, f", run {label}")):
+        for level, names, knows in INFORMATION_LEVELS:
+            gaps = []
+            for d in duties:
+                by = {r["strategy"]: r for r in d["rows"]}
+                g = [by[n]["gap_bound_pct"] for n in names if n in by and by[n].get("gap_bound_pct") is not None]
+                if g:
+                    gaps.append(min(g))
+            if gaps:
+                what = "the whole duty as run, offline" if suffix and level == "dp replayed" else knows
+                lines.append(f"| {level}{suffix} | {what} | {len(gaps)} | {_gap(float(np.mean(gaps)))} | "
+                             f"{_gap(max(gaps))} |")
+        if any(d.get("bound_kg") is not None for d in duties):
+            lines.append(f"| lower bound{suffix} | no split of the reference trajectory{' as run' if suffix else ''} "
+                         "can burn less | - | 0.0 | 0.0 |")
     return lines
 
 
@@ -298,7 +323,9 @@ def report_md(table, figures: list[str]) -> str:
               f"offline optima (NLP, DP) run in the simulator, against the diesel `{Path(setup['baseline']).stem}` "
               f"(`conventional`) and the lower bound, on {len(duties)} dut{'y' if len(duties) == 1 else 'ies'}. "
               f"Plant step {setup['dt_s']:g} s, decision interval of the optimisers and control step of the MPC "
-              f"{setup['step_s']:g} s; {setup['wall_s']:.0f} s of wall time."), "",
+              f"{setup['step_s']:g} s; {setup['wall_s']:.0f} s of wall time."
+              + (f" Every duty is also run as it really happens ({_perturbed_label(table)}, its own section and "
+                 f"rows labelled so): {PERTURBED_NOTE}." if _perturbed_label(table) else "")), "",
              "## Answers", ""] + answers(table) + [
              "", "## Summary over the duties", ""] + summary_table(table) + ["",
              "Gap to the bound by information level (what the strategy knows of the duty ahead):", ""] + \
@@ -319,7 +346,11 @@ def report_md(table, figures: list[str]) -> str:
               "of each duty shows the fuel rung by rung, from the bound to the best rule (`ems/studies/ladder.py`). The least fuel of a duty is in bold. The method and the choices made are in "
               "`ems/studies/compare.py`."), ""] + costs_note(table)
     for d in duties:
-        lines += ["", f"## {d['duty']}", ""] + duty_table(d) + ["", "Where the fuel goes, rung by rung:", ""]
+        lines += ["", f"## {d['duty']}", ""]
+        if d.get("perturbation"):
+            lines += [f"Run as it really happens ({d['perturbation']}, `sim/cases/perturbations.py`): "
+                      f"{PERTURBED_NOTE}.", ""]
+        lines += duty_table(d) + ["", "Where the fuel goes, rung by rung:", ""]
         lines += ladder_table(d) + [""]
         costs = cost_table(d)
         if len(costs) > 2:
