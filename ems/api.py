@@ -29,7 +29,7 @@ from pathlib import Path
 from ems import registry
 from ems.runs import Comparison, LowerBound, Optimum, Reproduction, Run, Sweep
 from sim.cases.duties import duty_from_dict, load_duty
-from sim.cases.perturbations import PERTURBATIONS
+from sim.cases.perturbations import perturbed
 from sim.cases.vehicles import load_vehicle, vehicle_from_dict
 
 __all__ = [
@@ -89,11 +89,7 @@ def perturb(duty, *names: str):
     >>> ems.perturb(duty, "heavier", "extra-stop").name
     'duty6+heavier+extra-stop'
     """
-    for name in names:
-        if name not in PERTURBATIONS:
-            raise ValueError(f"unknown perturbation {name!r} (known: {', '.join(PERTURBATIONS)})")
-        duty = PERTURBATIONS[name](duty)
-    return duty
+    return perturbed(duty, *names)
 
 
 def _need_battery(vehicle, what: str):

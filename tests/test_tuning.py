@@ -55,3 +55,20 @@ def test_tuning_on_every_judged_duty_is_refused(tmp_path):
                        cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip().count("\n") == 0 and "--tune-on" in r.stderr
+
+
+def test_every_mpc_level_has_a_small_grid_of_valid_distinct_candidates(hybrid744):
+    """The defaults first, then a few candidates, each within the MPC's own ranges and each changing a
+    default (a candidate equal to the defaults would be a wasted MPC run of every tuning duty)."""
+    import dataclasses
+
+    from ems.mpc.controller import MpcOptions
+    from ems.registry import check_options, names
+    defaults = MpcOptions()
+    for s in names("mpc"):
+        cands = grid(s, hybrid744)
+        assert cands[0] == {} and 3 <= len(cands) <= 5, s
+        assert len({tuple(sorted(c.items())) for c in cands}) == len(cands), s
+        for c in cands[1:]:
+            assert check_options(s, c, hybrid744) == c
+            assert dataclasses.replace(defaults, **c) != defaults, (s, c)

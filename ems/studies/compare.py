@@ -95,7 +95,7 @@ class Task:
     duty: str                    # duty case file
     strategy: str
     plan: object = None          # the NLP plan of the duty as planned (for the MPC's terminal reference)
-    perturb: tuple = ()          # run the duty as it really happens (``ems.api.perturb``); () as planned
+    perturb: tuple = ()          # run the duty as it really happens (``sim.cases.perturbations.perturbed``); () as planned
 
 
 def parse_strategies(text: str) -> tuple[str, ...]:
@@ -131,10 +131,9 @@ def run_task(task: Task) -> dict:
 
 
 def as_run(duty, perturb: tuple):
-    """``duty`` as it really happens with the perturbations ``perturb`` (``ems.api.perturb``), or itself."""
-    if not perturb:
-        return duty
-    from ems.api import perturb as perturbed
+    """``duty`` as it really happens with the perturbations ``perturb`` (``sim.cases.perturbations``), or
+    itself."""
+    from sim.cases.perturbations import perturbed
     return perturbed(duty, *perturb)
 
 

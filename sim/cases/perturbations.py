@@ -88,3 +88,13 @@ def straightened(duty: Duty) -> Duty:
 
 
 PERTURBATIONS = {"heavier": heavier_train, "extra-stop": extra_stop, "longer-dwells": longer_dwells}
+
+
+def perturbed(duty: Duty, *names: str) -> Duty:
+    """``duty`` with each perturbation of ``names`` (``PERTURBATIONS``) applied in turn; an unknown name is a
+    ValueError naming the known ones."""
+    for name in names:
+        if name not in PERTURBATIONS:
+            raise ValueError(f"unknown perturbation {name!r} (known: {', '.join(PERTURBATIONS)})")
+        duty = PERTURBATIONS[name](duty)
+    return duty
