@@ -98,3 +98,31 @@ def test_ems_simulate_reports_the_depot_and_its_electricity(runs, capsys, monkey
     assert main([*argv, "--economics", str(no_depot)]) == 2
     err = capsys.readouterr().err
     assert "has no [depot] table" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_mpc_leaves_its_recharge_to_the_depot(hybrid744):
+    """``--option depot_charge=1`` for the MPC: it tracks the optimum whose end SOC is free (the depot charges
+    the rest), does not charge after the duty, and its shift is priced with the depot's charge: less fuel
+    than the MPC that ends at its start SOC (the grid makes good what its engine would have charged), the
+    electricity in the shift's energy balance, which closes."""
+    import ems
+    duty = ems.load_duty("examples/short_duty.toml")
+    plain = ems.run_mpc(hybrid744, duty)
+    run = ems.simulate(hybrid744, duty, "mpc", depot_charge=1)
+    d = run.to_dict()
+    assert run.depot_charged and d["completed"]
+    assert d["soc_end"] < hybrid744.battery.soc_initial - 0.005 and d["depot_grid_kWh"] > 0.0
+    assert d["fuel_soc_corrected_kg"] == d["fuel_kg"] < plain.fuel_soc_corrected_kg
+    assert d["shift_energy_balance_rel"] < 1e-9 and d["electricity_cost_eur"] > 0.0
+
+
+@pytest.mark.parametrize("strategy", ["ecms", "a-ecms"])
+def test_ecms_shifts_can_end_at_the_depot(hybrid744, strategy):
+    """ECMS and A-ECMS never charge after the duty; with ``depot_charge=1`` their SOC deficit is the depot's
+    grid charge instead of the engine's recharge: the fuel at the start SOC is the run's own, the shift's balance
+    with the charge closes."""
+    import ems
+    run = ems.simulate(hybrid744, ems.load_duty("examples/short_duty.toml"), strategy, depot_charge=1)
+    d = run.to_dict()
+    assert run.depot_charged and d["fuel_soc_corrected_kg"] == d["fuel_kg"] and d["recharge_kg"] == 0.0
+    assert d["depot_grid_kWh"] >= 0.0 and d["shift_energy_balance_rel"] < 1e-9

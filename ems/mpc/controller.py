@@ -47,7 +47,8 @@ recuperation; the terminal reference is lowered by half a block's energy at the 
 The user's minimum on-time is respected because a block is never cut short (a fallback step excepted:
 the rule has the same minimum on-time).
 
-After the duty the engine charges to the terminal SOC at the best point and the run ends there, as the
+After the duty the engine charges to the terminal SOC at the best point (with ``depot_charge`` it does not: the
+depot charges the battery from the grid, ``ems.depot``) and the run ends there, as the
 rules' runs do, so that all strategies are compared at the same end SOC.
 
 Overdue waits
@@ -144,6 +145,7 @@ class MpcOptions:
     qp_max_iter: int = 10000     # OSQP iterations: enough for the QPs just after a departure on the perturbed
                                  # duties; converged QPs stop early
     soc_end: float | None = None  # terminal SOC of the duty (default: the battery's start SOC)
+    depot_charge: float = 0.0    # 1: no charge after the duty, the depot charges from the grid (``ems.depot``)
     follow_reference: bool = True  # cap traction at the reference run's power where the train keeps its speed
     catch_up_gain: float = 3.0   # traction power added per relative speed deficit, in rated traction powers
 
@@ -211,6 +213,7 @@ class Mpc:
         self.opts, self.vehicle = opts, vehicle
         self.control_dt_s = opts.control_dt_s
         self.soc_end = terminal_soc(vehicle, opts)
+        self.depot_charge = float(opts.depot_charge)   # read by ``ems.runs.Run.depot_charged``
         if foresight is None:
             foresight = DutyPreview(demand, self.soc_end, soc_plan, soc_plan_dt_s, hold_s=opts.control_dt_s,
                                     cap=traction_cap(vehicle, opts))
@@ -282,8 +285,8 @@ class Mpc:
         soc = float(st[S_SOC])
         engine_on = st[S_ENGINE_ON] != 0.0
         cs[SP_FALLBACK] = 0.0
-        if st[S_DUTY_DONE] != 0.0:  # charge to the terminal SOC at the best point, then finish
-            charging = soc < self.soc_end - 1e-4
+        if st[S_DUTY_DONE] != 0.0:  # charge to the terminal SOC at the best point (not for the depot), then finish
+            charging = soc < self.soc_end - 1e-4 and not self.depot_charge
             cs[SP_ON], cs[SP_REQUEST] = float(charging), self.model.p_best_W
             cs[SP_SOC_CAP], cs[SP_FINISHED] = self.soc_end, float(not charging)
             cs[SP_TRAC_CAP] = NO_CAP_W
@@ -371,9 +374,25 @@ def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1
     from ems.optimal.nlp import optimize
     demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s) if plan is None else plan.demand
     if math.isfinite(opts.horizon_s) and plan is None:
-        plan = optimize(vehicle, demand)
+        plan = optimize(vehicle, demand, _reference_options(vehicle, opts))
     soc_plan = plan.soc if math.isfinite(opts.horizon_s) else None
     return Mpc(vehicle, demand, soc_plan, opts, soc_plan_dt_s=plan.dt_s if plan is not None else None)
+
+
+def _reference_options(vehicle, opts: MpcOptions):
+    """The options of the offline optimum the full preview tracks: as shipped, or with a depot charge after
+    the shift (``depot_charge``) its end SOC free (``ems.optimal.objective.DepotTerminal`` at no cost: the
+    fuel objective leaves the rest to the grid), so that the MPC depletes the battery as that optimum does."""
+    from ems.optimal.nlp import NlpOptions
+    if not opts.depot_charge:
+        return None
+    import numpy as np
+
+    from ems.depot import GridCurve
+    from ems.optimal.objective import DepotTerminal
+    bat = vehicle.battery
+    free = GridCurve(np.array([bat.soc_min, bat.soc_initial]), np.zeros(2))   # priced at 0: its shape is moot
+    return NlpOptions(depot=DepotTerminal(free, 0.0))
 
 
 def mpc_report(vehicle, result, controller: Mpc) -> dict:

@@ -19,7 +19,9 @@ def option_ranges(vehicle, preview: str = "full") -> dict:
               "tracking_pp": (0.1, 100.0, "pp", "SOC deviation in percentage points"),
               "eps": (1e-9, 1e-2, "", "OSQP's tolerance"),
               "qp_max_iter": (10, 1_000_000, "", "OSQP iterations, a whole number"),
-              "soc_end": (bat.soc_min, bat.soc_max, "", "the battery's SOC window")}
+              "soc_end": (bat.soc_min, bat.soc_max, "", "the battery's SOC window"),
+              "depot_charge": (0, 1, "", "1: the depot charges the battery from the grid after the duty, the "
+                                         "engine does not")}
     if preview == "none":
         common["window_s"] = (10.0, 3600.0, "s", "ten seconds to an hour of metering")
     else:

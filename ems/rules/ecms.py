@@ -97,6 +97,7 @@ import numpy as np
 
 from ems.rules.charging import bus_takes_W
 from ems.rules.cooldown import COOLDOWN_RANGE, cooling_request_W
+from ems.rules.hybrid import DEPOT_RANGE
 from sim.components import battery as bat_eq
 from sim.control import NO_CAP_W, Decision, register_decision
 from sim.numba_cache import cached_njit
@@ -268,6 +269,7 @@ class _EcmsBase:
     start_cost_kg: float
     min_on_s: float = MIN_ON_S
     cooldown_s: float = 0.0           # not the rules' 900 s (module docstring)
+    depot_charge: float = 0.0         # 1: the depot charges the battery to its start SOC after the shift (ems.depot)
 
     def engine_on_at_start(self) -> bool:
         return False
@@ -291,7 +293,8 @@ class _EcmsBase:
     @classmethod
     def option_ranges(cls, vehicle) -> dict:
         """Each option's range (lo, hi, unit, why), checked by the command line before the run."""
-        return {"min_on_s": (0.0, 3600.0, "s", "an hour at most"), "cooldown_s": COOLDOWN_RANGE}
+        return {"min_on_s": (0.0, 3600.0, "s", "an hour at most"), "cooldown_s": COOLDOWN_RANGE,
+                "depot_charge": DEPOT_RANGE}
 
     def _params(self, s_initial, s_min, s_max, kp, ki_per_s, soc_target) -> EcmsParams:
         return EcmsParams(self.p_W, self.fuel_kgps, self.fan_W, self.bat, float(self.q_lhv_Jpkg), float(self.p_max_W),
