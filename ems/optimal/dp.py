@@ -230,6 +230,7 @@ class _Bellman:
         self.step = self.grid[1] - self.grid[0]
         self.soc0 = self.bat.soc_initial
         self.objective, self.depot = opts.objective, opts.depot
+        self.peak_W = np.maximum(demand.p_trac_max_W - demand.p_trac_W, 0.0)   # each interval's peak above its mean
         self.soc_end = self.soc0 if opts.soc_end is None else opts.soc_end
         if not self.bat.soc_min <= self.soc_end <= self.bat.soc_max:
             raise DpError("input", f"terminal SOC {self.soc_end:g} outside the battery's window "
@@ -248,12 +249,12 @@ class _Bellman:
         """Next SOC [len(soc), C] for every control at the SOCs ``soc``, whether it is feasible, and what the
         objective prices beyond the fuel (``split_cost_kg``; None for the fuel objective)."""
         bat = self.bat
-        pb = battery_power_W(self.demand.p_trac_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
-        pb = np.maximum(pb, -pch[:, None])     # braking surplus: resistor and mechanical brakes
+        raw = battery_power_W(self.demand.p_trac_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
+        pb = np.maximum(raw, -pch[:, None])    # braking surplus: resistor and mechanical brakes
         # the battery must give the interval's traction peak, not only its mean (a plan without the engine
-        # would otherwise be traction-limited in its replay at the plant step)
-        peak = battery_power_W(self.demand.p_trac_max_W[k], self.aux_c[k][None, :], self.p_c[None, :], 0.0)
-        ok = (pb <= pdis[:, None] + 1e-6) & (peak <= pdis[:, None] + 1e-6)
+        # would otherwise be traction-limited in its replay at the plant step); the bus is linear in the
+        # traction, so the peak's battery power is the mean's plus the difference
+        ok = raw + self.peak_W[k] <= pdis[:, None] + 1e-6
         s = soc[:, None]   # broadcast against the controls: the SOC's own terms once per SOC
         nxt = self.soc_after(s, self.current(pb, s, bat), self.dt, bat)
         ok &= (nxt >= self.grid[0] - 1e-12) & (nxt <= self.grid[-1] + 1e-12)
