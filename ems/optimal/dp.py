@@ -15,7 +15,8 @@ backend, ``sim.backend.on``):
   (``sim.components.aux.engine_aux_W``), and the standby saving a running engine gives up
   (``ems.optimal.demand.aux_on_W``);
 * transition: ``P_batt = P_trac + P_aux - P``; braking power beyond the battery's charge limit goes to the
-  resistor or the mechanical brakes; a discharge beyond ``power_limits_W`` is infeasible;
+  resistor or the mechanical brakes; a discharge beyond ``power_limits_W`` at the interval's traction
+  peak (``demand.p_trac_max_W``, not only its mean) is infeasible;
   ``soc' = soc_after(soc, current_A(P_batt, soc), dt)`` (eqs. 11-12);
 * cost: fuel over the interval, plus the fuel of a start when the engine goes from off to on: by default
   what the simulator's start (starter, ramp, spin-up) burns beyond the same DC energy at the best point
