@@ -25,7 +25,7 @@ from sim.components import generator as gen_eq
 
 COLOURS = {"conventional": "tab:gray", "diesel-preferred": "tab:orange", "battery-preferred": "tab:green",
            "mpc": "tab:purple", "mpc-schedule": "tab:pink", "mpc-none": "tab:olive", "nlp": "tab:blue",
-           "dp": "tab:red", "bound": "black"}
+           "dp": "tab:red", "bound": "black", "ecms": "tab:cyan", "a-ecms": "tab:brown"}
 RPM_PER_RADPS = 30.0 / np.pi
 SCATTER_POINTS = 4000   # operating points drawn per strategy (a stride over the 1-s series)
 
@@ -114,7 +114,7 @@ def ladder_figure(path, table):
 
 
 def _legend_below(ax):
-    ax.legend(fontsize=8, ncols=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
+    ax.legend(fontsize=8, ncols=5, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
 
 
 def soc_overlay(path, duty, series, plans):
