@@ -46,18 +46,26 @@ class DepotCharge(NamedTuple):
 NO_CHARGE = DepotCharge(0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def depot_charge(battery, soc_from: float, power_W: float, efficiency: float, dt_s: float = DT_S) -> DepotCharge:
-    """The charge of ``battery`` (``sim.cases.params.BatteryParams``) from ``soc_from`` back to its start SOC at
-    ``power_W`` [W] at its terminals (less where its charge limit is lower) through a charger of ``efficiency``
-    [-] (module docstring); ``NO_CHARGE`` if the battery is not below its start SOC."""
+class ChargeStep(NamedTuple):
+    """One step of a depot charge: the SOC after it and the step's energies [J] and length [s]."""
+    soc: float
+    stored_J: float
+    loss_J: float
+    terminal_J: float
+    s: float
+
+
+def charge_steps(battery, soc_from: float, power_W: float, dt_s: float = DT_S):
+    """The steps of the charge of ``battery`` from ``soc_from`` to its start SOC at ``power_W`` [W] at its
+    terminals, less where its charge limit is lower (``ChargeStep`` each; the last one cut short so that it
+    ends at the start SOC): the battery stores ``U_oc I dt`` of the ``(U_oc + R |I|) |I| dt`` its terminals take
+    (eqs. 11-12). Nothing if the battery is not below its start SOC."""
     target = float(battery.soc_initial)
-    if not soc_from < target:
-        return NO_CHARGE
     current = on(bat_eq.current_A, xp_numpy)
     limits = on(bat_eq.power_limits_W, xp_numpy)
     ocv = on(bat_eq.open_circuit_V, xp_numpy)
     r = float(on(bat_eq.resistance_ohm, xp_numpy)(battery))
-    soc, stored, loss, terminal, t = float(soc_from), 0.0, 0.0, 0.0, 0.0
+    soc = float(soc_from)
     while soc < target:
         p = min(power_W, float(limits(soc, dt_s, battery)[1]))
         if not p > 0.0:
@@ -65,11 +73,18 @@ def depot_charge(battery, soc_from: float, power_W: float, efficiency: float, dt
         i = float(current(-p, soc, battery))                        # < 0: charging
         u_oc = float(ocv(soc, battery))
         step = min(dt_s, (target - soc) * battery.capacity_J / (u_oc * -i))   # the last step ends at the target
-        stored += u_oc * -i * step
-        loss += r * i * i * step
-        terminal += (u_oc - r * i) * -i * step
         soc = target if step < dt_s else float(on(bat_eq.soc_after, xp_numpy)(soc, i, dt_s, battery))
-        t += step
+        yield ChargeStep(soc, u_oc * -i * step, r * i * i * step, (u_oc - r * i) * -i * step, step)
+
+
+def depot_charge(battery, soc_from: float, power_W: float, efficiency: float, dt_s: float = DT_S) -> DepotCharge:
+    """The charge of ``battery`` (``sim.cases.params.BatteryParams``) from ``soc_from`` back to its start SOC at
+    ``power_W`` [W] at its terminals (less where its charge limit is lower) through a charger of ``efficiency``
+    [-] (module docstring, ``charge_steps``); ``NO_CHARGE`` if the battery is not below its start SOC."""
+    steps = list(charge_steps(battery, soc_from, power_W, dt_s))
+    if not steps:
+        return NO_CHARGE
+    stored, loss, terminal, t = (float(sum(x)) for x in list(zip(*steps, strict=True))[1:])
     grid = terminal / efficiency
     return DepotCharge(grid, stored, loss, grid - terminal, t)
 
@@ -121,21 +136,7 @@ def grid_curve(battery, power_W: float, efficiency: float, dt_s: float = DT_S) -
     battery's equations depend on the SOC only), so the grid energy from ``s`` is the whole charge's less what
     it drew below ``s`` (within one step of ``dt_s``: the charge from ``s`` starts at ``s``, not at a step's
     boundary)."""
-    target = float(battery.soc_initial)
-    current = on(bat_eq.current_A, xp_numpy)
-    limits = on(bat_eq.power_limits_W, xp_numpy)
-    ocv = on(bat_eq.open_circuit_V, xp_numpy)
-    r = float(on(bat_eq.resistance_ohm, xp_numpy)(battery))
-    soc, drawn = float(battery.soc_min), 0.0
-    socs, drawns = [soc], [0.0]
-    while soc < target:
-        p = min(power_W, float(limits(soc, dt_s, battery)[1]))
-        if not p > 0.0:
-            raise ValueError(f"the battery cannot be charged at SOC {soc:.4f} (its charge limit is 0)")
-        i = float(current(-p, soc, battery))
-        step = min(dt_s, (target - soc) * battery.capacity_J / (float(ocv(soc, battery)) * -i))
-        drawn += (float(ocv(soc, battery)) - r * i) * -i * step / efficiency
-        soc = target if step < dt_s else float(on(bat_eq.soc_after, xp_numpy)(soc, i, dt_s, battery))
-        socs.append(soc)
-        drawns.append(drawn)
-    return GridCurve(np.array(socs), drawn - np.array(drawns))
+    steps = list(charge_steps(battery, battery.soc_min, power_W, dt_s))
+    socs = np.array([float(battery.soc_min)] + [x.soc for x in steps])
+    drawn = np.concatenate([[0.0], np.cumsum([x.terminal_J for x in steps])]) / efficiency
+    return GridCurve(socs, drawn[-1] - drawn)

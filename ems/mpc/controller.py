@@ -374,25 +374,18 @@ def mpc_for(vehicle, duty, options: MpcOptions | None = None, *, dt_s: float = 1
     from ems.optimal.nlp import optimize
     demand = reference_demand(vehicle, duty, dt_s, sim_dt_s=sim_dt_s) if plan is None else plan.demand
     if math.isfinite(opts.horizon_s) and plan is None:
-        plan = optimize(vehicle, demand, _reference_options(vehicle, opts))
+        plan = optimize(vehicle, demand, _reference_options(opts))
     soc_plan = plan.soc if math.isfinite(opts.horizon_s) else None
     return Mpc(vehicle, demand, soc_plan, opts, soc_plan_dt_s=plan.dt_s if plan is not None else None)
 
 
-def _reference_options(vehicle, opts: MpcOptions):
+def _reference_options(opts: MpcOptions):
     """The options of the offline optimum the full preview tracks: as shipped, or with a depot charge after
     the shift (``depot_charge``) its end SOC free (``ems.optimal.objective.DepotTerminal`` at no cost: the
     fuel objective leaves the rest to the grid), so that the MPC depletes the battery as that optimum does."""
     from ems.optimal.nlp import NlpOptions
-    if not opts.depot_charge:
-        return None
-    import numpy as np
-
-    from ems.depot import GridCurve
     from ems.optimal.objective import DepotTerminal
-    bat = vehicle.battery
-    free = GridCurve(np.array([bat.soc_min, bat.soc_initial]), np.zeros(2))   # priced at 0: its shape is moot
-    return NlpOptions(depot=DepotTerminal(free, 0.0))
+    return NlpOptions(depot=DepotTerminal()) if opts.depot_charge else None
 
 
 def mpc_report(vehicle, result, controller: Mpc) -> dict:

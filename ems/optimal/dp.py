@@ -241,10 +241,9 @@ class _Bellman:
         """What the objective prices beyond the fuel (``ems.optimal.objective``) for intervals from ``soc`` to
         ``soc_next`` with the engine ``engine_on`` (arrays that broadcast), in kg of fuel; None for the fuel
         objective."""
-        obj = self.objective
-        if not obj.prices_split:
+        if not self.objective.prices_split:
             return None
-        return obj.wear_kg(soc, soc_next, self.dt, xp_numpy) + obj.engine_kg_per_s * self.dt * engine_on
+        return self.objective.interval_kg(soc, soc_next, engine_on, self.dt, xp_numpy)
 
     def transition(self, k, soc, pdis, pch):
         """Next SOC [len(soc), C] for every control at the SOCs ``soc``, whether it is feasible, and what the

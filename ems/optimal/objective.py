@@ -73,6 +73,11 @@ class Objective:
         p_stored_W = self.capacity_J * (soc_next - soc) / dt_s
         return self.wear_kg_per_share * dt_s * rate(p_stored_W, self.capacity_J, self.ageing, smooth_per_h)
 
+    def interval_kg(self, soc, soc_next, engine_on, dt_s, xp):
+        """What the objective prices beyond the fuel over intervals from ``soc`` to ``soc_next`` with the engine
+        ``engine_on`` (0/1; arrays that broadcast) of ``dt_s`` [s]: the weighted wear and the maintenance [kg]."""
+        return self.wear_kg(soc, soc_next, dt_s, xp) + self.engine_kg_per_s * dt_s * engine_on
+
     def to_dict(self) -> dict:
         return {"objective": self.name, "wear_weight": self.wear_weight, "fuel_eur_per_kg": self.eur_per_kg,
                 "engine_kg_per_h": 3600.0 * self.engine_kg_per_s, "wear_kg_per_life": self.wear_kg_per_share,
@@ -136,13 +141,12 @@ def proxy_wear_share(vehicle, soc, dt_s) -> float | None:
 
 def split_cost_kg(objective: Objective, soc, on, dt_s) -> float:
     """What ``objective`` prices beyond the fuel [kg of fuel] for a plan's SOC path ``soc`` (N + 1 points) and
-    engine states ``on`` (N intervals of ``dt_s`` [s]): its weighted wear and its engine's maintenance."""
+    engine states ``on`` (N intervals of ``dt_s`` [s]): the sum of ``Objective.interval_kg``."""
     from sim import xp_numpy
     if not objective.prices_split:
         return 0.0
     soc = np.asarray(soc, dtype=float)
-    wear = objective.wear_kg(soc[:-1], soc[1:], dt_s, xp_numpy)
-    return float(np.sum(wear) + objective.engine_kg_per_s * dt_s * np.sum(np.asarray(on) > 0.5))
+    return float(np.sum(objective.interval_kg(soc[:-1], soc[1:], np.asarray(on) > 0.5, dt_s, xp_numpy)))
 
 
 @dataclass(frozen=True)
@@ -152,11 +156,13 @@ class DepotTerminal:
     grid's energy priced at ``kg_per_J`` [kg of fuel per J at the meter]: the electricity and its CO2 at the
     economics file's prices over a kilogram of fuel's for the cost objective, 0 for the fuel objective (the
     plan's fuel is then its fuel, the grid pays the rest, as a depot-charged rule's is)."""
-    curve: object            # ``ems.depot.GridCurve``
-    kg_per_J: float
+    curve: object = None     # ``ems.depot.GridCurve``; None: the grid's energy not priced (``kg_per_J`` 0)
+    kg_per_J: float = 0.0
 
     def kg(self, soc):
         """The terminal cost [kg of fuel] of ending at ``soc`` (an array; 0 at and above the start SOC)."""
+        if self.curve is None:
+            return 0.0 * np.asarray(soc, dtype=float)
         return self.kg_per_J * self.curve.at(soc)
 
 
